@@ -1,0 +1,220 @@
+//! Scattering functions. A [`Bsdf`] is a closed set of BxDFs evaluated in a local shading frame (z = shading
+//! normal); [`SurfaceBsdf`] places one at a surface point, in world space, and applies the corrections that
+//! shading normals need in each [`TransportMode`].
+//!
+//! Conventions, shared by every variant:
+//! - `wo` points toward the previous vertex of the walk (the viewer for camera paths, the light for light
+//!   paths), `wi` toward the next; both away from the surface.
+//! - `eval` returns f_s(wo, wi) **without** the cosine factor.
+//! - `pdf` is the solid-angle density of sampling `wi` given `wo`; swapping the arguments gives the reverse
+//!   density that BDPT needs.
+//! - `sample` returns `f`, the pdf, and whether the sampled lobe is a Dirac delta; for a delta lobe `pdf` is the
+//!   discrete probability of choosing it and `f` is scaled so that `f · |cos θ_i| / pdf` is the sample weight.
+
+mod diffuse;
+
+pub use diffuse::Diffuse;
+
+use crate::math::{Frame, Rgb};
+use glam::{Vec2, Vec3};
+
+/// Which quantity a walk carries (Veach 1997, §3.7.5): radiance from the lights (camera subpaths sample the
+/// BSDF), or importance from the sensor (light subpaths sample its adjoint).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TransportMode {
+    Radiance,
+    Importance,
+}
+
+/// A sampled direction in the local frame.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    pub wi: Vec3,
+    pub f: Rgb,
+    pub pdf: f32,
+    pub delta: bool,
+}
+
+/// The closed set of BxDFs (static dispatch; one file per variant).
+#[derive(Clone, Copy, Debug)]
+pub enum Bsdf {
+    Diffuse(Diffuse),
+}
+
+impl Bsdf {
+    #[inline]
+    pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
+        match self {
+            Bsdf::Diffuse(b) => b.eval(wo, wi, mode),
+        }
+    }
+
+    #[inline]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
+        match self {
+            Bsdf::Diffuse(b) => b.pdf(wo, wi, mode),
+        }
+    }
+
+    #[inline]
+    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Diffuse(b) => b.sample(wo, u_lobe, u, mode),
+        }
+    }
+
+    /// True if every lobe is a Dirac delta (a perfect mirror or smooth glass): such a vertex cannot be
+    /// connected to, and its densities do not enter MIS sums.
+    #[inline]
+    pub fn is_delta(&self) -> bool {
+        match self {
+            Bsdf::Diffuse(_) => false,
+        }
+    }
+}
+
+/// A BSDF at a surface point, in world space.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceBsdf {
+    pub bsdf: Bsdf,
+    /// Shading frame; for two-sided materials already flipped to the side of the incoming direction.
+    pub frame: Frame,
+    /// Geometric normal.
+    pub ng: Vec3,
+}
+
+/// A sampled direction in world space, with the reverse density for BDPT.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfaceSample {
+    pub wi: Vec3,
+    /// f_s(wo, wi), including the adjoint shading-normal factor in importance transport.
+    pub f: Rgb,
+    /// Solid-angle density of `wi` given `wo`.
+    pub pdf: f32,
+    /// Solid-angle density of `wo` given `wi` (the reverse walk).
+    pub pdf_rev: f32,
+    pub delta: bool,
+    /// f · |cos θ_i (shading)| / pdf: the factor the path throughput gains.
+    pub weight: Rgb,
+}
+
+impl SurfaceBsdf {
+    /// `wo` is the direction toward the previous vertex; a two-sided material flips its shading frame to wo's
+    /// side (both normals, so the geometric and shading sides still agree).
+    pub fn new(bsdf: Bsdf, mut frame: Frame, mut ng: Vec3, wo: Vec3, two_sided: bool) -> Self {
+        if two_sided && wo.dot(ng) < 0.0 {
+            frame = Frame {
+                s: frame.s,
+                t: -frame.t,
+                n: -frame.n,
+            };
+            ng = -ng;
+        }
+        SurfaceBsdf { bsdf, frame, ng }
+    }
+
+    /// Veach's correction for the adjoint BSDF with shading normals (thesis §5.3, eq. 5.18): in importance
+    /// transport the throughput gains |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|). One in radiance transport.
+    #[inline]
+    pub fn shading_normal_correction(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
+        match mode {
+            TransportMode::Radiance => 1.0,
+            TransportMode::Importance => {
+                let num = wo.dot(self.frame.n).abs() * wi.dot(self.ng).abs();
+                let den = wo.dot(self.ng).abs() * wi.dot(self.frame.n).abs();
+                if den == 0.0 {
+                    0.0
+                } else {
+                    num / den
+                }
+            }
+        }
+    }
+
+    /// The local-frame directions, or None when either direction lies on different sides of the geometric and
+    /// the shading surface in a way that would leak light (the shading frame says reflection while the geometry
+    /// says transmission or vice versa).
+    #[inline]
+    fn local_pair(&self, wo: Vec3, wi: Vec3) -> Option<(Vec3, Vec3)> {
+        let wo_l = self.frame.to_local(wo);
+        let wi_l = self.frame.to_local(wi);
+        let geo_reflect = wo.dot(self.ng) * wi.dot(self.ng) > 0.0;
+        let shading_reflect = wo_l.z * wi_l.z > 0.0;
+        if geo_reflect != shading_reflect {
+            return None;
+        }
+        Some((wo_l, wi_l))
+    }
+
+    /// f_s(wo, wi) in world space, without the cosine, with the adjoint correction in importance transport.
+    #[inline]
+    pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
+        match self.local_pair(wo, wi) {
+            Some((o, i)) => self.bsdf.eval(o, i, mode) * self.shading_normal_correction(wo, wi, mode),
+            None => Rgb::ZERO,
+        }
+    }
+
+    /// Forward and reverse solid-angle densities (wi given wo, wo given wi).
+    #[inline]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> (f32, f32) {
+        match self.local_pair(wo, wi) {
+            Some((o, i)) => (self.bsdf.pdf(o, i, mode), self.bsdf.pdf(i, o, mode.adjoint())),
+            None => (0.0, 0.0),
+        }
+    }
+
+    /// Samples wi given wo.
+    #[inline]
+    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<SurfaceSample> {
+        let wo_l = self.frame.to_local(wo);
+        if wo_l.z == 0.0 || wo.dot(self.ng) == 0.0 {
+            return None;
+        }
+        let s = self.bsdf.sample(wo_l, u_lobe, u, mode)?;
+        if s.pdf <= 0.0 || !s.pdf.is_finite() || s.wi.z == 0.0 {
+            return None;
+        }
+        let wi = self.frame.to_world(s.wi);
+        let geo_reflect = wo.dot(self.ng) * wi.dot(self.ng) > 0.0;
+        if geo_reflect != (wo_l.z * s.wi.z > 0.0) {
+            return None;
+        }
+        let f = s.f * self.shading_normal_correction(wo, wi, mode);
+        let pdf_rev = if s.delta {
+            s.pdf
+        } else {
+            self.bsdf.pdf(s.wi, wo_l, mode.adjoint())
+        };
+        Some(SurfaceSample {
+            wi,
+            f,
+            pdf: s.pdf,
+            pdf_rev,
+            delta: s.delta,
+            weight: f * s.wi.z.abs() / s.pdf,
+        })
+    }
+
+    #[inline]
+    pub fn is_delta(&self) -> bool {
+        self.bsdf.is_delta()
+    }
+
+    /// |cos| between a direction and the shading normal.
+    #[inline]
+    pub fn abs_cos(&self, w: Vec3) -> f32 {
+        w.dot(self.frame.n).abs()
+    }
+}
+
+impl TransportMode {
+    /// The other mode: the reverse walk of a radiance path carries importance and vice versa.
+    #[inline]
+    pub fn adjoint(self) -> TransportMode {
+        match self {
+            TransportMode::Radiance => TransportMode::Importance,
+            TransportMode::Importance => TransportMode::Radiance,
+        }
+    }
+}

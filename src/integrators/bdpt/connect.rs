@@ -1,0 +1,119 @@
+//! Joining a light prefix x0 … x_{s−1} and a camera prefix y0 … y_{t−1} into one path (Veach 1997, §10.2;
+//! eq. 10.8): the unweighted contribution C*_{s,t} = α^L_s · c_{s,t} · α^E_t, with
+//! c_{s,t} = f(x_{s−2} → x_{s−1} → y_{t−1}) G(x_{s−1} ↔ y_{t−1}) f(x_{s−1} → y_{t−1} → y_{t−2}).
+//! s = 0 reads the emission where the camera path landed; s = 1 resamples the light endpoint by next-event
+//! estimation; t = 1 resamples the lens point and splats to the pixel the light vertex projects to.
+use super::vertex::{Vertex, VertexKind};
+use crate::bsdf::TransportMode;
+use crate::integrators::direct;
+use crate::math::Rgb;
+use crate::sampling::Sampler;
+use crate::scene::Scene;
+use glam::Vec2;
+
+/// The result of one connection: the unweighted contribution, the resampled endpoint (if s = 1 or t = 1)
+/// that replaces `light[0]` / `cam[0]` for the MIS weight, and for t = 1 the raster position to splat to.
+pub struct Connection {
+    pub c: Rgb,
+    pub sampled: Option<Vertex>,
+    pub raster: Option<Vec2>,
+}
+
+/// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
+pub fn connect(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usize, sampler: &mut Sampler, rays: &mut u64) -> Option<Connection> {
+    if s == 0 {
+        // the camera path itself reached an emitter
+        let b = &cam[t - 1];
+        let VertexKind::Surface { si, .. } = &b.kind else {
+            return None;
+        };
+        let li = si.light?;
+        let le = scene.lights[li as usize].le(si.ng, b.wo);
+        let c = b.beta * le;
+        return (c != Rgb::ZERO).then_some(Connection {
+            c,
+            sampled: None,
+            raster: None,
+        });
+    }
+    if t == 1 {
+        // a light vertex seen by the lens
+        let a = &light[s - 1];
+        if !a.is_connectible() {
+            return None;
+        }
+        let cs = scene.camera.sample_wi(a.p, sampler.next_2d())?;
+        let f_a = a.f(scene, cs.wi, TransportMode::Importance);
+        if f_a == Rgb::ZERO {
+            return None;
+        }
+        *rays += 1;
+        if !scene.visible(a.p, a.ng, cs.p_lens, glam::Vec3::ZERO) {
+            return None;
+        }
+        // W_e / p_ω(lens seen from a) = W_e · cos_lens · A_lens / d²
+        let c = a.beta * f_a * a.abs_cos(cs.wi) * (cs.importance / cs.pdf);
+        let lens = Vertex::camera(cs.p_lens, scene.camera.frame.n, Rgb::splat(scene.camera.lens_area()), 1.0 / scene.camera.lens_area());
+        return (c != Rgb::ZERO).then_some(Connection {
+            c,
+            sampled: Some(lens),
+            raster: Some(cs.raster),
+        });
+    }
+    let b = &cam[t - 1];
+    if !b.is_connectible() {
+        return None;
+    }
+    if s == 1 {
+        // next-event estimation from the camera vertex
+        let ds = direct::sample_light(scene, b.p, sampler)?;
+        let f_b = b.f(scene, ds.ls.wi, TransportMode::Radiance);
+        if f_b == Rgb::ZERO {
+            return None;
+        }
+        *rays += 1;
+        if !direct::unoccluded(scene, b.p, b.ng, &ds) {
+            return None;
+        }
+        let c = b.beta * f_b * b.abs_cos(ds.ls.wi) * ds.ls.li / ds.pdf();
+        let x0 = Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0);
+        return (c != Rgb::ZERO).then_some(Connection {
+            c,
+            sampled: Some(x0),
+            raster: None,
+        });
+    }
+    // s, t ≥ 2: a visibility ray between the two ends and the generalized geometry term
+    let a = &light[s - 1];
+    if !a.is_connectible() {
+        return None;
+    }
+    let d = b.p - a.p;
+    let dist2 = d.length_squared();
+    if dist2 == 0.0 {
+        return None;
+    }
+    let w = d / dist2.sqrt();
+    let f_a = a.f(scene, w, TransportMode::Importance);
+    if f_a == Rgb::ZERO {
+        return None;
+    }
+    let f_b = b.f(scene, -w, TransportMode::Radiance);
+    if f_b == Rgb::ZERO {
+        return None;
+    }
+    let g = a.abs_cos(w) * b.abs_cos(w) / dist2;
+    let c = a.beta * f_a * g * f_b * b.beta;
+    if c == Rgb::ZERO {
+        return None;
+    }
+    *rays += 1;
+    if !scene.visible(a.p, a.ng, b.p, b.ng) {
+        return None;
+    }
+    Some(Connection {
+        c,
+        sampled: None,
+        raster: None,
+    })
+}

@@ -1,0 +1,162 @@
+//! MIS weights of BDPT strategies (Veach 1997, §10.2.1), from a scratch array: the (p_light, p_camera, delta)
+//! triple of each vertex of the joined path is copied, the few entries the connection changes are
+//! overwritten, and the ratios p_i / p_s are walked outward from the strategy s that made the path.
+//!
+//! With z_0 … z_k the joined path (z_0 on the light, z_k on the lens), strategy i builds z_0 … z_{i−1} from
+//! the light and z_i … z_k from the camera, so p_i = Π_{m<i} p_L(z_m) · Π_{m≥i} p_C(z_m) and
+//! p_{i+1} / p_i = p_L(z_i) / p_C(z_i) (eq. 10.9). One refinement: strategy i = 1 picks z_0 by next-event
+//! estimation from z_1 (density p_D), not by the emission density p_L(z_0) of strategies i ≥ 2, so its
+//! density is scaled by p_D / p_L(z_0). Strategy i is impossible when z_{i−1} or z_i is specular, when i = 0
+//! and z_0 is a point light, and for t = 0 (i = k + 1: the lens cannot be hit).
+use super::vertex::{Vertex, VertexKind};
+use crate::bsdf::TransportMode;
+use crate::sampling::MisHeuristic;
+use crate::scene::Scene;
+
+/// The densities of one vertex of the joined path, from the light side and from the camera side.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MisEntry {
+    pub p_light: f32,
+    pub p_camera: f32,
+    pub delta: bool,
+}
+
+/// Per-thread scratch space for the weights.
+#[derive(Default)]
+pub struct MisScratch {
+    pub entries: Vec<MisEntry>,
+}
+
+/// Densities of the light endpoint z_0 (on light `light`, normal `n0`) as seen by z_1:
+/// (p_L(z_0) = pmf · p_pos, p_D(z_0) = pmf · next-event density at z_1 converted to area at z_0,
+///  p_L(z_1) = emission density toward z_1, in area measure at z_1).
+pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32, f32, f32) {
+    let light_index = z0.light_index().expect("z0 lies on a light");
+    let light = &scene.lights[light_index as usize];
+    let pmf = scene.light_sampler.pmf(light_index as usize);
+    let d = z1.p - z0.p;
+    let dist2 = d.length_squared();
+    let w = d / dist2.sqrt();
+    let (pdf_pos, pdf_dir) = light.pdf_le(z0.ng, w);
+    let p_l0 = pmf * pdf_pos;
+    let p_d0 = if light.is_delta_position() {
+        p_l0
+    } else {
+        let pdf_solid = light.pdf_li(z1.p, z0.p, z0.ng);
+        pmf * pdf_solid * w.dot(z0.ng).abs() / dist2
+    };
+    let p_l1 = z0.convert_density(pdf_dir, z1);
+    (p_l0, p_d0, p_l1)
+}
+
+/// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]` (their last vertices
+/// being the ones joined). For s = 1 and t = 1 the resampled endpoint has already replaced `light[0]` /
+/// `cam[0]` in the slices passed here.
+pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usize, heuristic: MisHeuristic, scratch: &mut MisScratch) -> f32 {
+    let k = s + t - 1;
+    if k == 0 {
+        return 1.0;
+    }
+    let e = &mut scratch.entries;
+    e.clear();
+    for v in &light[..s] {
+        e.push(MisEntry {
+            p_light: v.pdf_fwd,
+            p_camera: v.pdf_rev,
+            delta: v.delta,
+        });
+    }
+    for v in cam[..t].iter().rev() {
+        e.push(MisEntry {
+            p_light: v.pdf_rev,
+            p_camera: v.pdf_fwd,
+            delta: v.delta,
+        });
+    }
+    let z = |i: usize| -> &Vertex {
+        if i < s {
+            &light[i]
+        } else {
+            &cam[k - i]
+        }
+    };
+    // --- the densities the connection changes ---
+    let b = z(s); // camera-side end (t ≥ 1 always)
+    if s >= 1 {
+        let a = z(s - 1);
+        let w_ab = (b.p - a.p).normalize();
+        // p_C(a): a generated from b
+        e[s - 1].p_camera = match &b.kind {
+            VertexKind::Camera => b.convert_density(scene.camera.pdf_we(b.p, -w_ab).1, a),
+            VertexKind::Surface { bsdf, .. } => b.convert_density(bsdf.pdf(b.wo, -w_ab, TransportMode::Radiance).0, a),
+            VertexKind::Light { .. } => 0.0,
+        };
+        // p_C(a.prev): generated from a, reached from b
+        if s >= 2 {
+            if let VertexKind::Surface { bsdf, .. } = &a.kind {
+                let pdf = bsdf.pdf(w_ab, a.wo, TransportMode::Radiance).0;
+                e[s - 2].p_camera = a.convert_density(pdf, z(s - 2));
+            }
+        }
+        // p_L(b): b generated from a
+        if s >= 2 {
+            if let VertexKind::Surface { bsdf, .. } = &a.kind {
+                e[s].p_light = a.convert_density(bsdf.pdf(a.wo, w_ab, TransportMode::Importance).0, b);
+            }
+        }
+        // p_L(b.prev): generated from b, reached from a
+        if t >= 2 {
+            if let VertexKind::Surface { bsdf, .. } = &b.kind {
+                let pdf = bsdf.pdf(-w_ab, b.wo, TransportMode::Importance).0;
+                e[s + 1].p_light = b.convert_density(pdf, z(s + 1));
+            }
+        }
+    } else if b.light_index().is_none() {
+        // s = 0: b = z_0 must lie on an emitter; p_L(z_0) and p_L(z_1) come below
+        return 0.0;
+    }
+    // --- the light endpoint: emission vs. next-event densities ---
+    let (p_l0, p_d0, p_l1) = light_endpoint_densities(scene, z(0), z(1));
+    e[0].p_light = p_l0;
+    e[1].p_light = p_l1;
+    e[0].delta = false; // a point light is connectible; its delta position rules out i = 0 below
+    let z0_delta_position = matches!(&z(0).kind, VertexKind::Light { light } if scene.lights[*light as usize].is_delta_position());
+
+    // relative density of strategy i to the regular chain (only i = 1 differs)
+    // (for k = 1 the s = 1 strategy is (1, 1): the light subpath's own x0 joined to the lens, no NEE)
+    let adjust = |i: usize| -> f64 {
+        if i == 1 && k >= 2 {
+            p_d0 as f64 / p_l0 as f64
+        } else {
+            1.0
+        }
+    };
+    let valid = |i: usize| -> bool {
+        if i == 0 {
+            !z0_delta_position && !e[0].delta
+        } else {
+            !e[i - 1].delta && !e[i].delta
+        }
+    };
+    let own = adjust(s);
+    let mut sum = 1.0f64;
+    // toward more light vertices: q_{i+1} / q_i = p_L(z_i) / p_C(z_i)
+    let mut r = 1.0f64;
+    for i in s..k {
+        let den = e[i].p_camera as f64;
+        r = if den > 0.0 { r * e[i].p_light as f64 / den } else { 0.0 };
+        if valid(i + 1) {
+            sum += heuristic.ratio_term(r * adjust(i + 1) / own);
+        }
+    }
+    // toward fewer light vertices: q_{i−1} / q_i = p_C(z_{i−1}) / p_L(z_{i−1})
+    let mut r = 1.0f64;
+    for i in (1..=s).rev() {
+        let den = e[i - 1].p_light as f64;
+        r = if den > 0.0 { r * e[i - 1].p_camera as f64 / den } else { 0.0 };
+        if valid(i - 1) {
+            sum += heuristic.ratio_term(r * adjust(i - 1) / own);
+        }
+    }
+    (1.0 / sum) as f32
+}

@@ -1,0 +1,112 @@
+//! Bidirectional path tracing (Veach and Guibas 1994; Veach 1997, ch. 10; Lafortune and Willems 1993).
+//! Each sample traces one camera subpath and one light subpath and joins every pair of prefixes (s, t),
+//! weighting each strategy with MIS over area-measure densities.
+//!
+//! - [`vertex`]: subpath vertices with their forward and reverse densities;
+//! - [`subpath`]: the random walk shared by both directions;
+//! - [`connect`]: the unweighted contribution of one (s, t);
+//! - [`mis`]: the weight of a strategy among all that could make the same path;
+//! - [`verify`]: recomputes stored densities from scratch (tests and debugging).
+
+pub mod connect;
+pub mod mis;
+pub mod subpath;
+pub mod verify;
+pub mod vertex;
+
+use super::{IntegratorSettings, ThreadState};
+use crate::math::Rgb;
+use crate::sampling::Sampler;
+use crate::scene::Scene;
+use glam::Vec2;
+use vertex::Vertex;
+
+/// Subpath buffers and MIS scratch of one thread, reused for every sample.
+#[derive(Default)]
+pub struct BdptBuffers {
+    pub cam: Vec<Vertex>,
+    pub light: Vec<Vertex>,
+    pub mis: mis::MisScratch,
+}
+
+impl BdptBuffers {
+    pub fn new(max_depth: u32) -> Self {
+        let n = max_depth as usize + 2;
+        BdptBuffers {
+            cam: Vec::with_capacity(n),
+            light: Vec::with_capacity(n),
+            mis: mis::MisScratch {
+                entries: Vec::with_capacity(2 * n),
+            },
+        }
+    }
+}
+
+/// The MIS weight of (s, t) with the resampled endpoint (if any) substituted for light[0] or cam[0].
+pub fn weight_with_endpoint(scene: &Scene, settings: &IntegratorSettings, buf: &mut BdptBuffers, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
+    let BdptBuffers { cam, light, mis } = buf;
+    match sampled {
+        Some(v) if s == 1 => {
+            let pushed = light.is_empty();
+            if pushed {
+                light.push(*v);
+            }
+            let saved = std::mem::replace(&mut light[0], *v);
+            let w = mis::weight(scene, light, cam, s, t, settings.mis, mis);
+            light[0] = saved;
+            if pushed {
+                light.pop();
+            }
+            w
+        }
+        Some(v) if t == 1 => {
+            let saved = std::mem::replace(&mut cam[0], *v);
+            let w = mis::weight(scene, light, cam, s, t, settings.mis, mis);
+            cam[0] = saved;
+            w
+        }
+        _ => mis::weight(scene, light, cam, s, t, settings.mis, mis),
+    }
+}
+
+/// One BDPT sample of pixel (px, py): returns the camera-side estimate; t = 1 contributions are splatted.
+pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sampler: &mut Sampler, light_sampler: &mut Sampler, ts: &mut ThreadState) -> Rgb {
+    let raster = Vec2::new(px as f32, py as f32) + sampler.next_2d();
+    let pixel = (py * scene.camera.width + px) as usize;
+    let max_depth = settings.max_depth;
+    let mut buf = std::mem::take(&mut ts.bdpt);
+    subpath::camera_subpath(scene, raster, max_depth + 1, settings.rr_depth, sampler, &mut buf.cam, ts);
+    subpath::light_subpath(scene, max_depth, settings.rr_depth, light_sampler, &mut buf.light, ts);
+    ts.light_paths += 1;
+    let record = ts.aux.enabled();
+    let mut l = Rgb::ZERO;
+    for t in 1..=buf.cam.len() {
+        for s in 0..=buf.light.len() {
+            let k = s + t - 1;
+            if k < 1 || k > max_depth as usize {
+                continue;
+            }
+            let Some(conn) = connect::connect(scene, &buf.light, &buf.cam, s, t, sampler, &mut ts.rays) else {
+                continue;
+            };
+            let w = weight_with_endpoint(scene, settings, &mut buf, s, t, conn.sampled.as_ref());
+            let c = conn.c * w;
+            match conn.raster {
+                Some(r) => {
+                    if ts.splat(r, c) && record {
+                        let i = ts.pixel_index(r);
+                        ts.aux.record_strategy(s as u32, t as u32, i, conn.c, w);
+                    }
+                }
+                None => {
+                    l += c;
+                    if record {
+                        ts.aux.record_strategy(s as u32, t as u32, pixel, conn.c, w);
+                    }
+                }
+            }
+        }
+    }
+    ts.bdpt = buf;
+    l
+}

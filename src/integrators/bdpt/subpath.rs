@@ -1,0 +1,135 @@
+//! Subpath generation: one random walk for both directions (pbrt-v4's `RandomWalk`), taking the transport
+//! mode as argument. Camera subpaths carry radiance estimates (the BSDF is sampled), light subpaths carry
+//! importance (the adjoint BSDF is sampled, with Veach's shading-normal factor applied by [`SurfaceBsdf`]).
+use super::vertex::{Vertex, DELTA_DENSITY};
+use crate::bsdf::TransportMode;
+use crate::integrators::ThreadState;
+use crate::math::{Ray, Rgb};
+use crate::sampling::Sampler;
+use crate::scene::Scene;
+use glam::Vec2;
+
+/// Extends `path` (which holds the endpoint) by at most `max_new` surface vertices along `ray`.
+/// `pdf_dir` is the solid-angle density of `ray.d` at the endpoint.
+#[allow(clippy::too_many_arguments)]
+pub fn random_walk(
+    scene: &Scene,
+    mut ray: Ray,
+    mut beta: Rgb,
+    pdf_dir: f32,
+    max_new: u32,
+    rr_depth: u32,
+    mode: TransportMode,
+    sampler: &mut Sampler,
+    path: &mut Vec<Vertex>,
+    ts: &mut ThreadState,
+) {
+    if max_new == 0 {
+        return;
+    }
+    let mut pdf_fwd = pdf_dir;
+    let mut fwd_is_delta = false;
+    let mut bounces = 0u32;
+    loop {
+        ts.rays += 1;
+        let Some(si) = scene.intersect(&ray) else {
+            break;
+        };
+        let wo = -ray.d;
+        let bsdf = scene.bsdf(&si, wo);
+        let mut v = Vertex::surface(si, bsdf, wo, beta);
+        let prev = path.last().expect("walk starts from an endpoint");
+        v.pdf_fwd = if fwd_is_delta {
+            DELTA_DENSITY
+        } else {
+            prev.convert_density(pdf_fwd, &v)
+        };
+        path.push(v);
+        bounces += 1;
+        if bounces >= max_new {
+            break;
+        }
+        let u_lobe = sampler.next_1d();
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), mode) else {
+            break;
+        };
+        beta *= bs.weight;
+        let n = path.len();
+        // the density of the previous vertex seen from this one, for the reverse walk
+        let rev = if bs.delta {
+            DELTA_DENSITY
+        } else {
+            path[n - 1].convert_density(bs.pdf_rev, &path[n - 2])
+        };
+        path[n - 2].pdf_rev = rev;
+        pdf_fwd = bs.pdf;
+        fwd_is_delta = bs.delta;
+        if bounces >= rr_depth {
+            let q = beta.max_element().min(0.95);
+            if sampler.next_1d() >= q {
+                break;
+            }
+            beta /= q;
+        }
+        if beta == Rgb::ZERO {
+            break;
+        }
+        ray = Ray::new(si.spawn_origin(bs.wi), bs.wi, f32::INFINITY);
+    }
+}
+
+/// Camera subpath y0 y1 … for raster position `raster`: at most `max_vertices` vertices.
+pub fn camera_subpath(
+    scene: &Scene,
+    raster: Vec2,
+    max_vertices: u32,
+    rr_depth: u32,
+    sampler: &mut Sampler,
+    path: &mut Vec<Vertex>,
+    ts: &mut ThreadState,
+) {
+    path.clear();
+    let cam = &scene.camera;
+    let ray = cam.generate_ray(raster, sampler.next_2d());
+    let (pdf_pos, pdf_dir) = cam.pdf_we(ray.o, ray.d);
+    if pdf_dir <= 0.0 {
+        return;
+    }
+    // W_e cos / (p_pos p_dir) = 1 for this camera's own sampling
+    path.push(Vertex::camera(ray.o, cam.frame.n, Rgb::ONE, pdf_pos));
+    random_walk(scene, ray, Rgb::ONE, pdf_dir, max_vertices.saturating_sub(1), rr_depth, TransportMode::Radiance, sampler, path, ts);
+}
+
+/// Light subpath x0 x1 …: a light picked by power, x0 by its position density, the first direction by its
+/// emission density; at most `max_vertices` vertices.
+pub fn light_subpath(scene: &Scene, max_vertices: u32, rr_depth: u32, sampler: &mut Sampler, path: &mut Vec<Vertex>, ts: &mut ThreadState) {
+    path.clear();
+    if max_vertices == 0 {
+        return;
+    }
+    let u = sampler.next_1d();
+    let u_pos = sampler.next_2d();
+    let u_dir = sampler.next_2d();
+    let Some((li, pmf, _)) = scene.light_sampler.sample(u) else {
+        return;
+    };
+    let light = &scene.lights[li];
+    let Some(le) = light.sample_le(u_pos, u_dir) else {
+        return;
+    };
+    let pdf_pos = pmf * le.pdf_pos;
+    if pdf_pos <= 0.0 || le.pdf_dir <= 0.0 || le.le == Rgb::ZERO {
+        return;
+    }
+    let x0 = Vertex::light(li as u32, le.p, le.n, Rgb::splat(1.0 / pdf_pos), pdf_pos);
+    let cos = x0.abs_cos(le.dir);
+    let beta = le.le * cos / (pdf_pos * le.pdf_dir);
+    path.push(x0);
+    let o = if le.n == glam::Vec3::ZERO {
+        le.p
+    } else {
+        crate::math::offset_ray_origin(le.p, if le.dir.dot(le.n) >= 0.0 { le.n } else { -le.n })
+    };
+    let ray = Ray::new(o, le.dir, f32::INFINITY);
+    random_walk(scene, ray, beta, le.pdf_dir, max_vertices - 1, rr_depth, TransportMode::Importance, sampler, path, ts);
+}

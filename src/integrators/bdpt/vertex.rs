@@ -1,0 +1,145 @@
+//! Subpath vertices (Veach 1997, §10.2; pbrt-v3 §16.3.1). Each keeps its position, normals, what sits there,
+//! the throughput of its subpath prefix, and the densities with which it is generated from either side, in
+//! **area measure**: `pdf_fwd` along the direction its own subpath was built, `pdf_rev` from the other side.
+//! A density that passes through a specular vertex is a Dirac delta on both strategies it appears in; it is
+//! stored as [`DELTA_DENSITY`] so such factors cancel in the ratios of the MIS walk.
+use crate::bsdf::{SurfaceBsdf, TransportMode};
+use crate::geometry::SurfaceInteraction;
+use crate::math::Rgb;
+use crate::sampling::solid_angle_to_area;
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// Stand-in for a density through a specular vertex: the same delta factor appears in every strategy that
+/// samples through that vertex, so it cancels (pbrt-v3's `remap0`, made explicit).
+pub const DELTA_DENSITY: f32 = 1.0;
+
+#[derive(Clone, Copy, Debug)]
+pub enum VertexKind {
+    /// A point on the lens; `ng` is the viewing direction.
+    Camera,
+    /// A point on a light (area or point), index into `scene.lights`.
+    Light { light: u32 },
+    /// A scattering point; `light` if the surface also emits.
+    Surface { si: SurfaceInteraction, bsdf: SurfaceBsdf },
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct Vertex {
+    pub kind: VertexKind,
+    pub p: Vec3,
+    /// Geometric normal (zero for a point light): used for density conversions and ray offsets.
+    pub ng: Vec3,
+    /// Direction toward the previous vertex of its own subpath (zero for endpoints).
+    pub wo: Vec3,
+    /// Throughput of the subpath prefix ending here (for endpoints: 1 / their position density).
+    pub beta: Rgb,
+    pub pdf_fwd: f32,
+    pub pdf_rev: f32,
+    /// A specular vertex: every lobe a Dirac delta; never connected.
+    pub delta: bool,
+}
+
+impl Vertex {
+    pub fn camera(p: Vec3, forward: Vec3, beta: Rgb, pdf_pos: f32) -> Self {
+        Vertex {
+            kind: VertexKind::Camera,
+            p,
+            ng: forward,
+            wo: Vec3::ZERO,
+            beta,
+            pdf_fwd: pdf_pos,
+            pdf_rev: 0.0,
+            delta: false,
+        }
+    }
+
+    pub fn light(light: u32, p: Vec3, n: Vec3, beta: Rgb, pdf_pos: f32) -> Self {
+        Vertex {
+            kind: VertexKind::Light { light },
+            p,
+            ng: n,
+            wo: Vec3::ZERO,
+            beta,
+            pdf_fwd: pdf_pos,
+            pdf_rev: 0.0,
+            delta: false,
+        }
+    }
+
+    pub fn surface(si: SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
+        Vertex {
+            kind: VertexKind::Surface { si, bsdf },
+            p: si.p,
+            ng: si.ng,
+            wo,
+            beta,
+            pdf_fwd: 0.0,
+            pdf_rev: 0.0,
+            delta: bsdf.is_delta(),
+        }
+    }
+
+    /// Converts a solid-angle density of leaving this vertex toward `next` into an area density at `next`:
+    /// p_A = p_ω |cos θ_next| / d² (no cosine at a point that lies on no surface).
+    #[inline]
+    pub fn convert_density(&self, pdf_solid_angle: f32, next: &Vertex) -> f32 {
+        let d = next.p - self.p;
+        let dist2 = d.length_squared();
+        if dist2 == 0.0 {
+            return 0.0;
+        }
+        let cos = if next.ng == Vec3::ZERO {
+            1.0
+        } else {
+            (d / dist2.sqrt()).dot(next.ng).abs()
+        };
+        solid_angle_to_area(pdf_solid_angle, cos, dist2)
+    }
+
+    /// |cos| between `w` and the normal used in the geometry term: the shading normal on surfaces, the
+    /// viewing direction at the lens, the light's normal; 1 at a point light.
+    #[inline]
+    pub fn abs_cos(&self, w: Vec3) -> f32 {
+        match &self.kind {
+            VertexKind::Surface { bsdf, .. } => bsdf.abs_cos(w),
+            _ => {
+                if self.ng == Vec3::ZERO {
+                    1.0
+                } else {
+                    w.dot(self.ng).abs()
+                }
+            }
+        }
+    }
+
+    /// The scattering (or emission, or importance) factor of this vertex for a path leaving toward `w`:
+    /// f_s(wo, w) in `mode` on surfaces, L_e(p → w) on lights (intensity for point lights), W_e on the lens.
+    #[inline]
+    pub fn f(&self, scene: &Scene, w: Vec3, mode: TransportMode) -> Rgb {
+        match &self.kind {
+            VertexKind::Surface { bsdf, .. } => bsdf.eval(self.wo, w, mode),
+            VertexKind::Light { light } => match &scene.lights[*light as usize] {
+                crate::light::Light::Point(pl) => pl.intensity,
+                l => l.le(self.ng, w),
+            },
+            VertexKind::Camera => Rgb::splat(scene.camera.importance(self.p, w).0),
+        }
+    }
+
+    /// True if this vertex can be joined to another by a connection (not specular).
+    #[inline]
+    pub fn is_connectible(&self) -> bool {
+        !self.delta
+    }
+
+    /// The light index if this vertex lies on an emitter.
+    #[inline]
+    pub fn light_index(&self) -> Option<u32> {
+        match &self.kind {
+            VertexKind::Light { light } => Some(*light),
+            VertexKind::Surface { si, .. } => si.light,
+            VertexKind::Camera => None,
+        }
+    }
+}

@@ -1,0 +1,26 @@
+//! Light tracing (particle tracing with camera connections; Arvo and Kirk 1990, Veach 1997 §10.2's t = 1):
+//! each light subpath vertex is joined to a sampled lens point and splatted to the pixel it projects to.
+//! Unweighted: the strategies (s, 1) alone estimate every path except those the camera sees through a
+//! specular chain only.
+use super::bdpt::{connect, subpath};
+use super::{IntegratorSettings, ThreadState};
+use crate::sampling::Sampler;
+use crate::scene::Scene;
+
+/// Traces one light path and splats its camera connections.
+pub fn sample(scene: &Scene, settings: &IntegratorSettings, sampler: &mut Sampler, ts: &mut ThreadState) {
+    let mut buf = std::mem::take(&mut ts.bdpt);
+    subpath::light_subpath(scene, settings.max_depth, settings.rr_depth, sampler, &mut buf.light, ts);
+    ts.light_paths += 1;
+    let record = ts.aux.enabled();
+    for s in 1..=buf.light.len() {
+        if let Some(conn) = connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays) {
+            let r = conn.raster.expect("t = 1 connections carry a raster position");
+            if ts.splat(r, conn.c) && record {
+                let i = ts.pixel_index(r);
+                ts.aux.record_strategy(s as u32, 1, i, conn.c, 1.0);
+            }
+        }
+    }
+    ts.bdpt = buf;
+}

@@ -1,0 +1,155 @@
+//! Light-transport estimators over one shared scene, BSDF, light and sampling code base:
+//! - [`path`]: unidirectional path tracing with next-event estimation and MIS;
+//! - [`light_tracer`]: light subpaths connected to the camera (BDPT's t = 1 strategy alone);
+//! - [`bdpt`]: bidirectional path tracing, every (s, t) strategy weighted by MIS.
+//!
+//! **Depth convention** (one for every integrator): `max_depth` is the largest number of path *segments*
+//! (Mitsuba's convention): 1 shows emitters seen directly, 2 adds direct lighting, and so on. A path of k
+//! segments has k + 1 vertices, built by BDPT in k + 1 ways: (s, t) with s + t = k + 1, t ≥ 1 (the lens cannot
+//! be hit, so t = 0 is never used).
+
+pub mod aux;
+pub mod bdpt;
+pub mod direct;
+pub mod light_tracer;
+pub mod path;
+
+pub use aux::{AuxImages, AuxRequest};
+
+use crate::math::Rgb;
+use crate::sampling::{MisHeuristic, Sampler};
+use crate::scene::Scene;
+use crate::stats::{is_valid_contribution, BadSamples};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntegratorKind {
+    Path,
+    Light,
+    Bdpt,
+}
+
+impl IntegratorKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::Path => "path",
+            IntegratorKind::Light => "light",
+            IntegratorKind::Bdpt => "bdpt",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "path" => Some(IntegratorKind::Path),
+            "light" => Some(IntegratorKind::Light),
+            "bdpt" => Some(IntegratorKind::Bdpt),
+            _ => None,
+        }
+    }
+
+    /// True if the estimator splats light-path contributions to the film (t = 1 connections).
+    pub fn splats(self) -> bool {
+        !matches!(self, IntegratorKind::Path)
+    }
+}
+
+/// Parameters of the estimator itself.
+#[derive(Clone, Debug)]
+pub struct IntegratorSettings {
+    pub kind: IntegratorKind,
+    /// Largest number of path segments (see the module docs).
+    pub max_depth: u32,
+    /// Russian roulette starts once a (sub)path has this many segments.
+    pub rr_depth: u32,
+    pub mis: MisHeuristic,
+    pub aux: AuxRequest,
+}
+
+impl Default for IntegratorSettings {
+    fn default() -> Self {
+        IntegratorSettings {
+            kind: IntegratorKind::Path,
+            max_depth: 16,
+            rr_depth: 5,
+            mis: MisHeuristic::Balance,
+            aux: AuxRequest::default(),
+        }
+    }
+}
+
+/// Everything one render thread owns: counters, its splat buffer, debug images and subpath buffers, reused
+/// from sample to sample so the hot loop never allocates.
+pub struct ThreadState {
+    pub rays: u64,
+    pub light_paths: u64,
+    pub bad: BadSamples,
+    pub splat: Vec<Rgb>,
+    pub aux: AuxImages,
+    pub bdpt: bdpt::BdptBuffers,
+    width: u32,
+    /// (x, y, sample index) of the sample being taken, for bad-sample reports.
+    pub current: (u32, u32, u64),
+}
+
+impl ThreadState {
+    pub fn new(scene: &Scene, settings: &IntegratorSettings) -> Self {
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let splat = if settings.kind.splats() {
+            vec![Rgb::ZERO; w as usize * h as usize]
+        } else {
+            Vec::new()
+        };
+        ThreadState {
+            rays: 0,
+            light_paths: 0,
+            bad: BadSamples::default(),
+            splat,
+            aux: AuxImages::new(&settings.aux, w, h, settings.max_depth),
+            bdpt: bdpt::BdptBuffers::new(settings.max_depth),
+            width: w,
+            current: (0, 0, 0),
+        }
+    }
+
+    /// Adds a light-tracing contribution at a raster position, rejecting (and counting) invalid values.
+    #[inline]
+    pub fn splat(&mut self, raster: glam::Vec2, c: Rgb) -> bool {
+        if !is_valid_contribution(c) {
+            let (x, y, s) = self.current;
+            self.bad.record(x, y, s);
+            return false;
+        }
+        let x = (raster.x as u32).min(self.width - 1);
+        let y = raster.y as u32;
+        let i = (y * self.width + x) as usize;
+        if let Some(p) = self.splat.get_mut(i) {
+            *p += c;
+        }
+        true
+    }
+
+    /// Pixel index of a raster position.
+    #[inline]
+    pub fn pixel_index(&self, raster: glam::Vec2) -> usize {
+        ((raster.y as u32) * self.width + (raster.x as u32).min(self.width - 1)) as usize
+    }
+}
+
+/// One camera sample of pixel (x, y): returns the estimate for that pixel; splats go to the thread state.
+pub fn sample_pixel(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    px: u32,
+    py: u32,
+    sampler: &mut Sampler,
+    light_sampler: &mut Sampler,
+    ts: &mut ThreadState,
+) -> Rgb {
+    match settings.kind {
+        IntegratorKind::Path => path::sample(scene, settings, px, py, sampler, ts),
+        IntegratorKind::Light => {
+            light_tracer::sample(scene, settings, light_sampler, ts);
+            Rgb::ZERO
+        }
+        IntegratorKind::Bdpt => bdpt::sample(scene, settings, px, py, sampler, light_sampler, ts),
+    }
+}

@@ -1,0 +1,105 @@
+//! Unidirectional path tracing (Kajiya 1986) with next-event estimation; the two ways of reaching an emitter
+//! at each vertex (BSDF sampling, light sampling) are combined by MIS (Veach 1997, §9.2). In BDPT terms it
+//! uses the strategies s = 0 and s = 1 only.
+use super::{direct, IntegratorSettings, ThreadState};
+use crate::bsdf::TransportMode;
+use crate::math::{Ray, Rgb};
+use crate::sampling::{MisHeuristic, Sampler};
+use crate::scene::Scene;
+use glam::Vec2;
+
+/// One camera sample of pixel (px, py).
+pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sampler: &mut Sampler, ts: &mut ThreadState) -> Rgb {
+    let raster = Vec2::new(px as f32, py as f32) + sampler.next_2d();
+    let ray = scene.camera.generate_ray(raster, sampler.next_2d());
+    let pixel = (py * scene.camera.width + px) as usize;
+    li(scene, settings, ray, sampler, ts, pixel)
+}
+
+/// Radiance arriving along `ray` (camera rays carry weight 1), estimated with at most `max_depth` segments.
+/// MIS uses `settings.mis`; the CLI defaults the path tracer to [`DEFAULT_MIS`], the power heuristic
+/// (Veach's recommendation for combining two strategies).
+pub fn li(scene: &Scene, settings: &IntegratorSettings, mut ray: Ray, sampler: &mut Sampler, ts: &mut ThreadState, pixel: usize) -> Rgb {
+    let mis = settings.mis;
+    let mut l = Rgb::ZERO;
+    let mut beta = Rgb::ONE;
+    // density (solid angle) of the last BSDF sample and whether it was a delta lobe; the camera ray counts as
+    // delta: only BSDF sampling can see an emitter directly.
+    let mut prev_pdf = 0.0f32;
+    let mut prev_delta = true;
+    let mut prev_p = ray.o;
+    let record = ts.aux.enabled();
+    for segments in 1..=settings.max_depth {
+        ts.rays += 1;
+        let Some(si) = scene.intersect(&ray) else {
+            break;
+        };
+        let wo = -ray.d;
+        if let Some(light) = si.light {
+            let le = scene.lights[light as usize].le(si.ng, wo);
+            if le != Rgb::ZERO {
+                let w = if prev_delta {
+                    1.0
+                } else {
+                    let p_light = direct::pdf_light(scene, light, prev_p, si.p, si.ng);
+                    mis.weight2(prev_pdf, p_light)
+                };
+                let c = beta * le * w;
+                l += c;
+                if record {
+                    ts.aux.record_depth(segments, pixel, c);
+                }
+            }
+        }
+        if segments == settings.max_depth {
+            break;
+        }
+        let bsdf = scene.bsdf(&si, wo);
+        // next-event estimation: a path of segments + 1 segments
+        if !bsdf.is_delta() {
+            if let Some(ds) = direct::sample_light(scene, si.p, sampler) {
+                let f = bsdf.eval(wo, ds.ls.wi, TransportMode::Radiance);
+                if f != Rgb::ZERO {
+                    ts.rays += 1;
+                    if direct::unoccluded(scene, si.p, si.ng, &ds) {
+                        let p_light = ds.pdf();
+                        let w = if ds.ls.delta {
+                            1.0
+                        } else {
+                            let (p_bsdf, _) = bsdf.pdf(wo, ds.ls.wi, TransportMode::Radiance);
+                            mis.weight2(p_light, p_bsdf)
+                        };
+                        let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
+                        l += c;
+                        if record {
+                            ts.aux.record_depth(segments + 1, pixel, c);
+                        }
+                    }
+                }
+            }
+        }
+        let u_lobe = sampler.next_1d();
+        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else {
+            break;
+        };
+        beta *= bs.weight;
+        prev_pdf = bs.pdf;
+        prev_delta = bs.delta;
+        prev_p = si.p;
+        if segments >= settings.rr_depth {
+            let q = beta.max_element().min(0.95);
+            if sampler.next_1d() >= q {
+                break;
+            }
+            beta /= q;
+        }
+        if beta == Rgb::ZERO {
+            break;
+        }
+        ray = Ray::new(si.spawn_origin(bs.wi), bs.wi, f32::INFINITY);
+    }
+    l
+}
+
+/// The heuristic the path tracer uses unless told otherwise.
+pub const DEFAULT_MIS: MisHeuristic = MisHeuristic::Power;

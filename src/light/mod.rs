@@ -1,0 +1,182 @@
+//! Emitters. Every light answers the same questions, so that next-event estimation (s = 1), emission
+//! (light subpaths) and hitting an emitter (s = 0) share one code path:
+//! - `sample_li`: a point on the light seen from a reference point, with its solid-angle density there;
+//! - `pdf_li`: that density for a given light point (for MIS when a BSDF-sampled ray hits the light);
+//! - `sample_le` / `pdf_le`: an emitted ray, its position density (area measure) and direction density
+//!   (solid angle);
+//! - `le`: emitted radiance; `power`: the emitted flux (W), used to pick lights.
+//!
+//! Delta lights (point) report `delta = true`; their "densities" are never mixed into MIS sums as densities.
+
+mod point;
+mod select;
+mod sphere;
+mod triangle;
+
+pub use point::PointLight;
+pub use select::LightSampler;
+pub use sphere::SphereLight;
+pub use triangle::TriangleLight;
+
+use crate::math::Rgb;
+use glam::{Vec2, Vec3};
+
+/// A light point sampled from a reference point.
+#[derive(Clone, Copy, Debug)]
+pub struct LiSample {
+    /// Point on the light.
+    pub p: Vec3,
+    /// Light surface normal at `p` (zero for point lights).
+    pub n: Vec3,
+    /// Unit direction from the reference point toward `p`.
+    pub wi: Vec3,
+    pub dist: f32,
+    /// Radiance arriving from `p` (for a point light, the intensity divided by dist²).
+    pub li: Rgb,
+    /// Solid-angle density at the reference point (1 for delta lights).
+    pub pdf: f32,
+    pub delta: bool,
+}
+
+/// An emitted ray.
+#[derive(Clone, Copy, Debug)]
+pub struct LeSample {
+    pub p: Vec3,
+    /// Light surface normal (zero for point lights).
+    pub n: Vec3,
+    pub dir: Vec3,
+    /// Emitted radiance (for a point light, intensity).
+    pub le: Rgb,
+    /// Area density of `p` (1 for a delta position).
+    pub pdf_pos: f32,
+    /// Solid-angle density of `dir` given `p`.
+    pub pdf_dir: f32,
+    pub delta_pos: bool,
+}
+
+#[derive(Clone, Debug)]
+pub enum Light {
+    Triangle(TriangleLight),
+    Sphere(SphereLight),
+    Point(PointLight),
+}
+
+impl Light {
+    #[inline]
+    pub fn sample_li(&self, p_ref: Vec3, u: Vec2) -> Option<LiSample> {
+        match self {
+            Light::Triangle(l) => l.sample_li(p_ref, u),
+            Light::Sphere(l) => l.sample_li(p_ref, u),
+            Light::Point(l) => l.sample_li(p_ref),
+        }
+    }
+
+    /// Solid-angle density at `p_ref` with which `sample_li` picks the light point `p` (normal `n`).
+    #[inline]
+    pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
+        match self {
+            Light::Triangle(l) => l.pdf_li(p_ref, p, n),
+            Light::Sphere(l) => l.pdf_li(p_ref, p, n),
+            Light::Point(_) => 0.0,
+        }
+    }
+
+    #[inline]
+    pub fn sample_le(&self, u_pos: Vec2, u_dir: Vec2) -> Option<LeSample> {
+        match self {
+            Light::Triangle(l) => l.sample_le(u_pos, u_dir),
+            Light::Sphere(l) => l.sample_le(u_pos, u_dir),
+            Light::Point(l) => l.sample_le(u_dir),
+        }
+    }
+
+    /// (area density of the position, solid-angle density of the direction) for an emitted ray.
+    #[inline]
+    pub fn pdf_le(&self, n: Vec3, dir: Vec3) -> (f32, f32) {
+        match self {
+            Light::Triangle(l) => l.pdf_le(n, dir),
+            Light::Sphere(l) => l.pdf_le(n, dir),
+            Light::Point(_) => (1.0, crate::sampling::warp::UNIFORM_SPHERE_PDF),
+        }
+    }
+
+    /// Radiance emitted from a surface point with normal `n` toward `w`.
+    #[inline]
+    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+        match self {
+            Light::Triangle(l) => l.emission.le(n, w),
+            Light::Sphere(l) => l.emission.le(n, w),
+            Light::Point(_) => Rgb::ZERO,
+        }
+    }
+
+    /// Total emitted flux.
+    pub fn power(&self) -> Rgb {
+        match self {
+            Light::Triangle(l) => l.power(),
+            Light::Sphere(l) => l.power(),
+            Light::Point(l) => l.power(),
+        }
+    }
+
+    /// True for lights at a single point (cannot be hit by rays; not connected through area densities).
+    #[inline]
+    pub fn is_delta_position(&self) -> bool {
+        matches!(self, Light::Point(_))
+    }
+}
+
+/// Diffuse emission of an area light: constant radiance on the side of the normal (or both sides).
+#[derive(Clone, Copy, Debug)]
+pub struct AreaEmission {
+    pub radiance: Rgb,
+    pub two_sided: bool,
+}
+
+impl AreaEmission {
+    #[inline]
+    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+        let c = n.dot(w);
+        if c > 0.0 || (self.two_sided && c < 0.0) {
+            self.radiance
+        } else {
+            Rgb::ZERO
+        }
+    }
+
+    /// Samples a cosine-weighted emission direction about `n` (either side, if two-sided); returns the
+    /// direction and its solid-angle density.
+    #[inline]
+    pub fn sample_dir(&self, n: Vec3, u: Vec2) -> (Vec3, f32) {
+        let (u, side) = if self.two_sided {
+            if u.x < 0.5 {
+                (Vec2::new(u.x * 2.0, u.y), 1.0)
+            } else {
+                (Vec2::new((u.x - 0.5) * 2.0, u.y), -1.0)
+            }
+        } else {
+            (u, 1.0)
+        };
+        let local = crate::sampling::warp::square_to_cosine_hemisphere(u);
+        let frame = crate::math::Frame::from_normal(n * side);
+        let dir = frame.to_world(local);
+        (dir, self.pdf_dir(n, dir))
+    }
+
+    #[inline]
+    pub fn pdf_dir(&self, n: Vec3, dir: Vec3) -> f32 {
+        let c = n.dot(dir);
+        if self.two_sided {
+            0.5 * c.abs() * std::f32::consts::FRAC_1_PI
+        } else if c > 0.0 {
+            c * std::f32::consts::FRAC_1_PI
+        } else {
+            0.0
+        }
+    }
+
+    /// Flux of an emitter of the given area: π A Le per emitting side.
+    pub fn power(&self, area: f32) -> Rgb {
+        self.radiance * std::f32::consts::PI * area * if self.two_sided { 2.0 } else { 1.0 }
+    }
+}

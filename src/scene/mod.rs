@@ -1,0 +1,177 @@
+//! The scene: geometry and its acceleration structure, materials, lights and the camera. Built once, then
+//! shared read-only by all render threads.
+
+mod builder;
+
+pub use builder::SceneBuilder;
+
+use crate::bsdf::SurfaceBsdf;
+use crate::camera::Camera;
+use crate::geometry::{Accel, Bounds3, Hit, Mesh, PrimitiveRef, Sphere, SurfaceInteraction};
+use crate::light::{AreaEmission, Light, LightSampler};
+use crate::material::Material;
+use crate::math::{offset_ray_origin, Frame, Ray};
+use glam::{Vec2, Vec3};
+
+/// What a shape is made of.
+#[derive(Clone, Debug)]
+pub struct Shape {
+    pub geometry: ShapeGeometry,
+    pub material: u32,
+    pub emission: Option<AreaEmission>,
+    /// For emitters: the light index of the first primitive (triangle i of a mesh is light `first_light + i`).
+    pub first_light: u32,
+    pub name: String,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum ShapeGeometry {
+    Mesh(u32),
+    Sphere(u32),
+}
+
+/// Render settings a scene file may carry as defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderDefaults {
+    pub integrator: String,
+    pub spp: u32,
+    pub max_depth: u32,
+    pub seed: u64,
+}
+
+impl Default for RenderDefaults {
+    fn default() -> Self {
+        RenderDefaults {
+            integrator: "path".into(),
+            spp: 64,
+            max_depth: 16,
+            seed: 0,
+        }
+    }
+}
+
+pub struct Scene {
+    pub meshes: Vec<Mesh>,
+    /// Shape index of each mesh / sphere.
+    pub mesh_shape: Vec<u32>,
+    pub spheres: Vec<Sphere>,
+    pub sphere_shape: Vec<u32>,
+    pub shapes: Vec<Shape>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    pub light_sampler: LightSampler,
+    pub camera: Camera,
+    pub defaults: RenderDefaults,
+    pub accel: Accel,
+    /// Where the scene came from (for metadata).
+    pub source: String,
+}
+
+impl Scene {
+    /// Closest surface along the ray, as a full interaction record.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
+        let hit = self.accel.closest_hit(ray)?;
+        Some(self.interaction(ray, &hit))
+    }
+
+    /// True if nothing blocks the ray on (0, t_max).
+    #[inline]
+    pub fn unoccluded(&self, ray: &Ray) -> bool {
+        !self.accel.any_hit(ray)
+    }
+
+    /// Mutual visibility of two points, each offset off its surface toward the other (`n` zero for points that
+    /// lie on no surface: point lights, a pinhole).
+    #[inline]
+    pub fn visible(&self, p0: Vec3, n0: Vec3, p1: Vec3, n1: Vec3) -> bool {
+        let d = p1 - p0;
+        let o = if n0 != Vec3::ZERO {
+            offset_ray_origin(p0, if d.dot(n0) >= 0.0 { n0 } else { -n0 })
+        } else {
+            p0
+        };
+        let target = if n1 != Vec3::ZERO {
+            offset_ray_origin(p1, if d.dot(n1) <= 0.0 { n1 } else { -n1 })
+        } else {
+            p1
+        };
+        let dd = target - o;
+        let dist = dd.length();
+        if dist == 0.0 || !dist.is_finite() {
+            return dist == 0.0;
+        }
+        self.unoccluded(&Ray::new(o, dd / dist, dist * (1.0 - 1e-6)))
+    }
+
+    /// Builds the interaction record of a hit.
+    pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        match hit.prim {
+            PrimitiveRef::Triangle { mesh, tri } => {
+                let m = &self.meshes[mesh as usize];
+                let idx = m.indices[tri as usize];
+                let [a, b, c] = m.triangle(tri as usize);
+                let (b1, b2) = (hit.b1, hit.b2);
+                let b0 = 1.0 - b1 - b2;
+                let p = b0 * a + b1 * b + b2 * c;
+                let mut ng = (b - a).cross(c - a).normalize();
+                let mut ns = ng;
+                if let Some(normals) = &m.normals {
+                    let (n0, n1, n2) = (normals[idx[0] as usize], normals[idx[1] as usize], normals[idx[2] as usize]);
+                    if ng.dot(n0 + n1 + n2) < 0.0 {
+                        ng = -ng;
+                    }
+                    let n = (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero();
+                    // a zero or back-facing interpolated normal falls back to the geometric one
+                    ns = if n.dot(ng) > 0.0 { n } else { ng };
+                }
+                let uv = match &m.uvs {
+                    Some(uv) => b0 * uv[idx[0] as usize] + b1 * uv[idx[1] as usize] + b2 * uv[idx[2] as usize],
+                    None => Vec2::new(b1, b2),
+                };
+                let shape_id = self.mesh_shape[mesh as usize];
+                let shape = &self.shapes[shape_id as usize];
+                SurfaceInteraction {
+                    p,
+                    ng,
+                    shading: Frame::from_normal(ns),
+                    uv,
+                    shape: shape_id,
+                    light: shape.emission.map(|_| shape.first_light + tri),
+                    t: hit.t,
+                }
+            }
+            PrimitiveRef::Sphere(i) => {
+                let s = &self.spheres[i as usize];
+                let p = s.reproject(ray.at(hit.t));
+                let ng = s.normal_at(p);
+                let shape_id = self.sphere_shape[i as usize];
+                let shape = &self.shapes[shape_id as usize];
+                SurfaceInteraction {
+                    p,
+                    ng,
+                    shading: Frame::from_normal_tangent(ng, s.dpdu(p)),
+                    uv: s.uv(p),
+                    shape: shape_id,
+                    light: shape.emission.map(|_| shape.first_light),
+                    t: hit.t,
+                }
+            }
+        }
+    }
+
+    /// The BSDF at an interaction seen from direction `wo`.
+    #[inline]
+    pub fn bsdf(&self, si: &SurfaceInteraction, wo: Vec3) -> SurfaceBsdf {
+        let mat = &self.materials[self.shapes[si.shape as usize].material as usize];
+        SurfaceBsdf::new(mat.bsdf(si), si.shading, si.ng, wo, mat.two_sided)
+    }
+
+    pub fn bounds(&self) -> Bounds3 {
+        self.accel.bounds()
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.accel.triangle_count()
+    }
+}

@@ -1,0 +1,490 @@
+//! veach's JSON scene format (documented in docs/scene-format.md). Parsing is strict: unknown fields, missing
+//! required fields, wrong types and non-finite numbers are errors naming the JSON path and line/column;
+//! references (material names, files) are checked after parsing, with the same precision.
+use super::locate::locate;
+use super::{obj, SceneError, Warnings};
+use crate::camera::Camera;
+use crate::geometry::{Mesh, Sphere};
+use crate::light::AreaEmission;
+use crate::material::Material;
+use crate::math::Transform;
+use crate::scene::{RenderDefaults, Scene, SceneBuilder};
+use glam::{Mat4, Vec3};
+use serde::{Deserialize, Deserializer};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// A finite number (JSON has no NaN, but 1e39 overflows f32 and 1e999 overflows f64).
+#[derive(Clone, Copy, Debug)]
+struct Num(f32);
+
+impl<'de> Deserialize<'de> for Num {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let x = f64::deserialize(d)?;
+        let y = x as f32;
+        if !x.is_finite() || !y.is_finite() {
+            return Err(serde::de::Error::custom(format!("number {x} is not finite in single precision")));
+        }
+        Ok(Num(y))
+    }
+}
+
+type V3 = [Num; 3];
+
+fn v3(v: &V3) -> Vec3 {
+    Vec3::new(v[0].0, v[1].0, v[2].0)
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    camera: CameraDef,
+    #[serde(default)]
+    render: Option<RenderDef>,
+    #[serde(default)]
+    materials: BTreeMap<String, MaterialDef>,
+    #[serde(default)]
+    shapes: Vec<ShapeDef>,
+    #[serde(default)]
+    lights: Vec<LightDef>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+enum CameraType {
+    Perspective,
+    ThinLens,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraDef {
+    #[serde(rename = "type", default = "default_camera_type")]
+    kind: CameraType,
+    position: V3,
+    look_at: V3,
+    #[serde(default = "default_up")]
+    up: V3,
+    /// vertical field of view, degrees
+    fov: Num,
+    resolution: [u32; 2],
+    #[serde(default)]
+    aperture_radius: Option<Num>,
+    #[serde(default)]
+    focus_distance: Option<Num>,
+}
+
+fn default_camera_type() -> CameraType {
+    CameraType::Perspective
+}
+
+fn default_up() -> V3 {
+    [Num(0.0), Num(1.0), Num(0.0)]
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RenderDef {
+    #[serde(default)]
+    integrator: Option<String>,
+    #[serde(default)]
+    spp: Option<u32>,
+    #[serde(default)]
+    max_depth: Option<u32>,
+    #[serde(default)]
+    seed: Option<u64>,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum MaterialDef {
+    Diffuse {
+        albedo: V3,
+        #[serde(default = "yes")]
+        two_sided: bool,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+struct Common {
+    material: String,
+    emission: Option<V3>,
+    emission_two_sided: bool,
+    transform: Vec<TransformOp>,
+    name: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum ShapeDef {
+    Obj {
+        file: String,
+        /// ignore the file's vertex normals (flat shading)
+        #[serde(default)]
+        flat: bool,
+        material: String,
+        #[serde(default)]
+        emission: Option<V3>,
+        #[serde(default)]
+        emission_two_sided: bool,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    Quad {
+        corner: V3,
+        edge_u: V3,
+        edge_v: V3,
+        material: String,
+        #[serde(default)]
+        emission: Option<V3>,
+        #[serde(default)]
+        emission_two_sided: bool,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    Box {
+        min: V3,
+        max: V3,
+        material: String,
+        #[serde(default)]
+        emission: Option<V3>,
+        #[serde(default)]
+        emission_two_sided: bool,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+    Sphere {
+        center: V3,
+        radius: Num,
+        #[serde(default)]
+        flip_normals: bool,
+        material: String,
+        #[serde(default)]
+        emission: Option<V3>,
+        #[serde(default)]
+        emission_two_sided: bool,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        name: Option<String>,
+    },
+}
+
+impl ShapeDef {
+    fn common(&self) -> Common {
+        let (material, emission, emission_two_sided, transform, name) = match self {
+            ShapeDef::Obj { material, emission, emission_two_sided, transform, name, .. }
+            | ShapeDef::Quad { material, emission, emission_two_sided, transform, name, .. }
+            | ShapeDef::Box { material, emission, emission_two_sided, transform, name, .. }
+            | ShapeDef::Sphere { material, emission, emission_two_sided, transform, name, .. } => {
+                (material, emission, emission_two_sided, transform, name)
+            }
+        };
+        Common {
+            material: material.clone(),
+            emission: *emission,
+            emission_two_sided: *emission_two_sided,
+            transform: transform.clone(),
+            name: name.clone(),
+        }
+    }
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+enum TransformOp {
+    Translate(V3),
+    Scale(ScaleArg),
+    Rotate { axis: V3, angle: Num },
+    /// 16 numbers, row-major
+    Matrix([Num; 16]),
+}
+
+#[derive(Deserialize, Clone)]
+#[serde(untagged)]
+enum ScaleArg {
+    Uniform(Num),
+    Axes(V3),
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+enum LightDef {
+    Point { position: V3, intensity: V3 },
+}
+
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, path: &str, message: impl Into<String>) -> SceneError {
+        let (line, column) = match locate(self.text, path) {
+            Some((l, c)) => (Some(l), Some(c)),
+            None => (None, None),
+        };
+        SceneError {
+            file: self.file.to_path_buf(),
+            path: path.to_string(),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+}
+
+pub fn load(path: &Path) -> Result<(Scene, Warnings), SceneError> {
+    let bytes = std::fs::read(path).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        path: String::new(),
+        line: None,
+        column: None,
+        message: format!("cannot read the scene file: {e}"),
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        path: String::new(),
+        line: None,
+        column: None,
+        message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+    })?;
+    load_str(&text, path)
+}
+
+fn transform_of(ops: &[TransformOp], ctx: &Ctx, path: &str) -> Result<Transform, SceneError> {
+    let mut m = Mat4::IDENTITY;
+    for (i, op) in ops.iter().enumerate() {
+        let step = match op {
+            TransformOp::Translate(t) => Mat4::from_translation(v3(t)),
+            TransformOp::Scale(ScaleArg::Uniform(s)) => Mat4::from_scale(Vec3::splat(s.0)),
+            TransformOp::Scale(ScaleArg::Axes(s)) => Mat4::from_scale(v3(s)),
+            TransformOp::Rotate { axis, angle } => {
+                let a = v3(axis);
+                if a.length_squared() == 0.0 {
+                    return Err(ctx.err(&format!("{path}[{i}].rotate.axis"), "rotation axis is zero"));
+                }
+                Mat4::from_axis_angle(a.normalize(), angle.0.to_radians())
+            }
+            TransformOp::Matrix(v) => {
+                let r: Vec<f32> = v.iter().map(|x| x.0).collect();
+                Mat4::from_cols_array(&[
+                    r[0], r[4], r[8], r[12], r[1], r[5], r[9], r[13], r[2], r[6], r[10], r[14], r[3], r[7], r[11], r[15],
+                ])
+            }
+        };
+        m = step * m;
+    }
+    Transform::new(m).ok_or_else(|| ctx.err(path, "the transform is singular (zero scale?) or not finite"))
+}
+
+pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError> {
+    let ctx = Ctx { file, text };
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let parsed: Result<File, _> = serde_path_to_error::deserialize(de);
+    let f = match parsed {
+        Ok(f) => f,
+        Err(e) => {
+            let p = e.path().to_string();
+            let inner = e.into_inner();
+            let msg = inner.to_string();
+            // serde_json appends " at line L column C"; keep the message clean and put the place in front
+            let msg = match msg.rfind(" at line ") {
+                Some(i) => msg[..i].to_string(),
+                None => msg,
+            };
+            return Err(SceneError {
+                file: file.to_path_buf(),
+                path: if p == "." { String::new() } else { p },
+                line: Some(inner.line()).filter(|&l| l > 0),
+                column: Some(inner.column()).filter(|_| inner.line() > 0),
+                message: msg,
+            });
+        }
+    };
+    let base = file.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut warnings = Vec::new();
+    let mut b = SceneBuilder::new();
+    b.source(&file.display().to_string());
+
+    // camera
+    let c = &f.camera;
+    let (lens, focus) = match c.kind {
+        CameraType::Perspective => {
+            if c.aperture_radius.is_some() || c.focus_distance.is_some() {
+                return Err(ctx.err("camera", "aperture_radius and focus_distance belong to a \"thin_lens\" camera"));
+            }
+            (0.0, 1.0)
+        }
+        CameraType::ThinLens => {
+            let r = c.aperture_radius.ok_or_else(|| ctx.err("camera", "a thin_lens camera needs aperture_radius"))?.0;
+            let d = c.focus_distance.ok_or_else(|| ctx.err("camera", "a thin_lens camera needs focus_distance"))?.0;
+            if r <= 0.0 {
+                return Err(ctx.err("camera.aperture_radius", "must be positive"));
+            }
+            (r, d)
+        }
+    };
+    let [w, h] = c.resolution;
+    if w == 0 || h == 0 || w > 1 << 15 || h > 1 << 15 {
+        return Err(ctx.err("camera.resolution", format!("{w}x{h} is outside 1x1 … 32768x32768")));
+    }
+    let cam = Camera::new(v3(&c.position), v3(&c.look_at), v3(&c.up), c.fov.0, w, h, lens, focus).map_err(|m| ctx.err("camera", m))?;
+    b.camera(cam);
+
+    // render defaults
+    let mut d = RenderDefaults::default();
+    if let Some(r) = &f.render {
+        if let Some(i) = &r.integrator {
+            if crate::integrators::IntegratorKind::parse(i).is_none() {
+                return Err(ctx.err("render.integrator", format!("unknown integrator \"{i}\": expected path, light or bdpt")));
+            }
+            d.integrator = i.clone();
+        }
+        if let Some(s) = r.spp {
+            if s == 0 {
+                return Err(ctx.err("render.spp", "must be at least 1"));
+            }
+            d.spp = s;
+        }
+        if let Some(m) = r.max_depth {
+            if m == 0 {
+                return Err(ctx.err("render.max_depth", "must be at least 1 (segments)"));
+            }
+            d.max_depth = m;
+        }
+        if let Some(s) = r.seed {
+            d.seed = s;
+        }
+    }
+    b.defaults(d);
+
+    // materials
+    for (name, m) in &f.materials {
+        let path = format!("materials.{name}");
+        let mat = match m {
+            MaterialDef::Diffuse { albedo, two_sided } => {
+                let a = v3(albedo);
+                if a.min_element() < 0.0 || a.max_element() > 1.0 {
+                    return Err(ctx.err(&format!("{path}.albedo"), "albedo components must lie in [0, 1]"));
+                }
+                let mut mm = Material::diffuse(name, a);
+                mm.two_sided = *two_sided;
+                mm
+            }
+        };
+        b.material(mat);
+    }
+
+    // shapes
+    for (i, s) in f.shapes.iter().enumerate() {
+        let path = format!("shapes[{i}]");
+        let com = s.common();
+        let material = b
+            .material_id(&com.material)
+            .ok_or_else(|| ctx.err(&format!("{path}.material"), format!("unknown material \"{}\"", com.material)))?;
+        let emission = match com.emission {
+            Some(e) => {
+                let e = v3(&e);
+                if e.min_element() < 0.0 {
+                    return Err(ctx.err(&format!("{path}.emission"), "emission must not be negative"));
+                }
+                Some(AreaEmission {
+                    radiance: e,
+                    two_sided: com.emission_two_sided,
+                })
+            }
+            None => None,
+        };
+        let xf = transform_of(&com.transform, &ctx, &format!("{path}.transform"))?;
+        let name = com.name.clone().unwrap_or_else(|| path.clone());
+        let mesh = match s {
+            ShapeDef::Obj { file: rel, flat, .. } => {
+                let full: PathBuf = base.join(rel);
+                let mut m = obj::load_obj(&full).map_err(|msg| ctx.err(&format!("{path}.file"), format!("{}: {msg}", full.display())))?;
+                if *flat {
+                    m.normals = None;
+                }
+                Some(m)
+            }
+            ShapeDef::Quad { corner, edge_u, edge_v, .. } => {
+                let (u, v) = (v3(edge_u), v3(edge_v));
+                if u.cross(v).length_squared() == 0.0 {
+                    return Err(ctx.err(&path, "quad edges are parallel or zero"));
+                }
+                Some(Mesh::quad(v3(corner), u, v))
+            }
+            ShapeDef::Box { min, max, .. } => {
+                let (lo, hi) = (v3(min), v3(max));
+                if !(hi.cmpgt(lo).all()) {
+                    return Err(ctx.err(&format!("{path}.max"), "box max must exceed min on every axis"));
+                }
+                let mut m = Mesh::cube();
+                let to = Transform::new(Mat4::from_translation(0.5 * (lo + hi)) * Mat4::from_scale(0.5 * (hi - lo))).expect("box transform");
+                m.transform(&to);
+                Some(m)
+            }
+            ShapeDef::Sphere { center, radius, flip_normals, .. } => {
+                if radius.0 <= 0.0 {
+                    return Err(ctx.err(&format!("{path}.radius"), "radius must be positive"));
+                }
+                // a similarity transform maps a sphere to a sphere
+                let c = xf.point(v3(center));
+                let sx = xf.vector(Vec3::X).length();
+                let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
+                let ortho = xf.vector(Vec3::X).dot(xf.vector(Vec3::Y)).abs() < 1e-4 * sx * sy;
+                if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
+                    return Err(ctx.err(&format!("{path}.transform"), "a sphere's transform must scale uniformly"));
+                }
+                b.sphere(
+                    &name,
+                    Sphere {
+                        center: c,
+                        radius: radius.0 * sx,
+                        flip: *flip_normals,
+                    },
+                    material,
+                    emission,
+                );
+                None
+            }
+        };
+        if let Some(mut m) = mesh {
+            m.transform(&xf);
+            if m.indices.is_empty() {
+                return Err(ctx.err(&path, "the mesh has no triangles"));
+            }
+            let dropped = b.mesh(&name, m, material, emission);
+            if dropped > 0 {
+                warnings.push(format!("{}: {path}: dropped {dropped} degenerate triangle(s)", file.display()));
+            }
+        }
+    }
+
+    for (i, l) in f.lights.iter().enumerate() {
+        match l {
+            LightDef::Point { position, intensity } => {
+                let it = v3(intensity);
+                if it.min_element() < 0.0 {
+                    return Err(ctx.err(&format!("lights[{i}].intensity"), "intensity must not be negative"));
+                }
+                b.point_light(v3(position), it);
+            }
+        }
+    }
+    let scene = b.build().map_err(|m| ctx.err("", m))?;
+    if scene.lights.is_empty() {
+        warnings.push(format!("{}: the scene has no lights: the image will be black", file.display()));
+    }
+    Ok((scene, warnings))
+}
+
