@@ -161,7 +161,7 @@ mod tests {
     #[test]
     fn finds_nested_values() {
         let t = "{\n  \"a\": 1,\n  \"shapes\": [\n    {\"m\": \"x\"},\n    {\"k\": [1, 2], \"material\": \"y\"}\n  ]\n}";
-        assert_eq!(locate(t, "shapes[1].material"), Some((5, 32)));
+        assert_eq!(locate(t, "shapes[1].material"), Some((5, 31)));
         assert_eq!(locate(t, "a"), Some((2, 8)));
         assert_eq!(locate(t, "shapes[0]"), Some((4, 5)));
         assert_eq!(locate(t, "nope"), None);

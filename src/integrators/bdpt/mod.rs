@@ -42,10 +42,17 @@ impl BdptBuffers {
     }
 }
 
-/// The MIS weight of (s, t) with the resampled endpoint (if any) substituted for light[0] or cam[0].
+/// The MIS weight of (s, t) with the resampled endpoint (if any) substituted for cam[0] (t = 1: the lens
+/// point) or light[0] (s = 1, t ≥ 2: the next-event light point).
 pub fn weight_with_endpoint(scene: &Scene, settings: &IntegratorSettings, buf: &mut BdptBuffers, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
     let BdptBuffers { cam, light, mis } = buf;
     match sampled {
+        Some(v) if t == 1 => {
+            let saved = std::mem::replace(&mut cam[0], *v);
+            let w = mis::weight(scene, light, cam, s, t, settings.mis, mis);
+            cam[0] = saved;
+            w
+        }
         Some(v) if s == 1 => {
             let pushed = light.is_empty();
             if pushed {
@@ -57,12 +64,6 @@ pub fn weight_with_endpoint(scene: &Scene, settings: &IntegratorSettings, buf: &
             if pushed {
                 light.pop();
             }
-            w
-        }
-        Some(v) if t == 1 => {
-            let saved = std::mem::replace(&mut cam[0], *v);
-            let w = mis::weight(scene, light, cam, s, t, settings.mis, mis);
-            cam[0] = saved;
             w
         }
         _ => mis::weight(scene, light, cam, s, t, settings.mis, mis),
