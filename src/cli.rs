@@ -13,7 +13,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
-#[command(name = "veach", version, about = "A physically based renderer built around bidirectional path tracing with MIS")]
+#[command(
+    name = "veach",
+    version,
+    about = "A physically based renderer built around bidirectional path tracing with MIS"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -100,9 +104,17 @@ struct RenderArgs {
 }
 
 fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("expected WIDTHxHEIGHT, got '{s}'"))?;
-    let w: u32 = w.trim().parse().map_err(|_| format!("bad width in '{s}'"))?;
-    let h: u32 = h.trim().parse().map_err(|_| format!("bad height in '{s}'"))?;
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got '{s}'"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in '{s}'"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in '{s}'"))?;
     if w == 0 || h == 0 || w > 1 << 15 || h > 1 << 15 {
         return Err(format!("resolution {w}x{h} is outside 1x1 … 32768x32768"));
     }
@@ -217,7 +229,10 @@ fn cmd_render(a: RenderArgs) -> Result<()> {
         Some(p) => p.clone(),
         None => PathBuf::from(format!(
             "{}.exr",
-            a.scene.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "render".into())
+            a.scene
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "render".into())
         )),
     };
     if let Some(parent) = out_exr.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -230,7 +245,16 @@ fn cmd_render(a: RenderArgs) -> Result<()> {
     let meta = metadata(&scene, &settings, &out, &a.scene, load_time);
     let image = out.film.image();
     let (w, h) = (scene.camera.width, scene.camera.height);
-    write_exr(&out_exr, w, h, &[ExrLayer { name: "", pixels: &image }], &meta)?;
+    write_exr(
+        &out_exr,
+        w,
+        h,
+        &[ExrLayer {
+            name: "",
+            pixels: &image,
+        }],
+        &meta,
+    )?;
     let out_png = out_exr.with_extension("png");
     write_png(&out_png, w, h, &image, a.exposure)?;
     if let Some(dir) = &a.per_depth {
@@ -241,7 +265,11 @@ fn cmd_render(a: RenderArgs) -> Result<()> {
     }
     let secs = out.stats.wall.as_secs_f64();
     let samples = out.stats.camera_samples as f64;
-    let spp_text = if min_spp == max_spp { format!("{min_spp}") } else { format!("{min_spp}-{max_spp}") };
+    let spp_text = if min_spp == max_spp {
+        format!("{min_spp}")
+    } else {
+        format!("{min_spp}-{max_spp}")
+    };
     eprintln!(
         "{}{}: {} spp in {:.2} s ({} threads): {:.3} M samples/s, {:.2} M rays/s, {:.1} rays/sample; scene loaded in {:.2} s",
         if out.stats.interrupted { "PARTIAL (interrupted) " } else { "" },
@@ -266,7 +294,13 @@ fn cmd_render(a: RenderArgs) -> Result<()> {
 }
 
 /// EXR header attributes of a render.
-pub fn metadata(scene: &Scene, settings: &RenderSettings, out: &RenderOutput, scene_path: &Path, load_time: Duration) -> Vec<(String, String)> {
+pub fn metadata(
+    scene: &Scene,
+    settings: &RenderSettings,
+    out: &RenderOutput,
+    scene_path: &Path,
+    load_time: Duration,
+) -> Vec<(String, String)> {
     let (min_spp, max_spp) = out.film.spp_range();
     let i = &settings.integrator;
     vec![
@@ -275,34 +309,83 @@ pub fn metadata(scene: &Scene, settings: &RenderSettings, out: &RenderOutput, sc
         ("veach.integrator".into(), i.kind.name().into()),
         ("veach.mis".into(), i.mis.name().into()),
         ("veach.max_depth".into(), i.max_depth.to_string()),
-        ("veach.spp".into(), if min_spp == max_spp { min_spp.to_string() } else { format!("{min_spp}-{max_spp}") }),
+        (
+            "veach.spp".into(),
+            if min_spp == max_spp {
+                min_spp.to_string()
+            } else {
+                format!("{min_spp}-{max_spp}")
+            },
+        ),
         ("veach.seed".into(), settings.seed.to_string()),
-        ("veach.sample_range".into(), format!("{}..{}", settings.sample_start, settings.sample_start + max_spp as u64)),
-        ("veach.light_paths".into(), out.stats.light_paths.to_string()),
-        ("veach.render_time_s".into(), format!("{:.3}", out.stats.wall.as_secs_f64())),
-        ("veach.load_time_s".into(), format!("{:.3}", load_time.as_secs_f64())),
+        (
+            "veach.sample_range".into(),
+            format!(
+                "{}..{}",
+                settings.sample_start,
+                settings.sample_start + max_spp as u64
+            ),
+        ),
+        (
+            "veach.light_paths".into(),
+            out.stats.light_paths.to_string(),
+        ),
+        (
+            "veach.render_time_s".into(),
+            format!("{:.3}", out.stats.wall.as_secs_f64()),
+        ),
+        (
+            "veach.load_time_s".into(),
+            format!("{:.3}", load_time.as_secs_f64()),
+        ),
         ("veach.partial".into(), out.stats.interrupted.to_string()),
-        ("veach.resolution".into(), format!("{}x{}", scene.camera.width, scene.camera.height)),
+        (
+            "veach.resolution".into(),
+            format!("{}x{}", scene.camera.width, scene.camera.height),
+        ),
         ("veach.bad_samples".into(), out.stats.bad.count.to_string()),
     ]
 }
 
 fn ensure_dir(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the folder", dir.display()))
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("{}: cannot create the folder", dir.display()))
 }
 
-fn write_per_depth(dir: &Path, out: &RenderOutput, meta: &[(String, String)], w: u32, h: u32) -> Result<()> {
+fn write_per_depth(
+    dir: &Path,
+    out: &RenderOutput,
+    meta: &[(String, String)],
+    w: u32,
+    h: u32,
+) -> Result<()> {
     ensure_dir(dir)?;
     let Some(aux) = &out.aux else { return Ok(()) };
     let scale = out.aux_scale();
     for (k, img) in aux.per_depth.iter().enumerate().skip(1) {
         let px: Vec<_> = img.iter().map(|p| *p * scale).collect();
-        write_exr(&dir.join(format!("depth-{k:02}.exr")), w, h, &[ExrLayer { name: "", pixels: &px }], meta)?;
+        write_exr(
+            &dir.join(format!("depth-{k:02}.exr")),
+            w,
+            h,
+            &[ExrLayer {
+                name: "",
+                pixels: &px,
+            }],
+            meta,
+        )?;
     }
     Ok(())
 }
 
-fn write_strategies(dir: &Path, out: &RenderOutput, meta: &[(String, String)], w: u32, h: u32, unweighted: bool) -> Result<()> {
+fn write_strategies(
+    dir: &Path,
+    out: &RenderOutput,
+    meta: &[(String, String)],
+    w: u32,
+    h: u32,
+    unweighted: bool,
+) -> Result<()> {
     ensure_dir(dir)?;
     let Some(aux) = &out.aux else { return Ok(()) };
     let scale = out.aux_scale();
@@ -311,10 +394,28 @@ fn write_strategies(dir: &Path, out: &RenderOutput, meta: &[(String, String)], w
             let t = k + 1 - s;
             let i = crate::integrators::aux::strategy_index(s, t);
             let px: Vec<_> = aux.strategies[i].iter().map(|p| *p * scale).collect();
-            write_exr(&dir.join(format!("k{k}-s{s}-t{t}.exr")), w, h, &[ExrLayer { name: "", pixels: &px }], meta)?;
+            write_exr(
+                &dir.join(format!("k{k}-s{s}-t{t}.exr")),
+                w,
+                h,
+                &[ExrLayer {
+                    name: "",
+                    pixels: &px,
+                }],
+                meta,
+            )?;
             if unweighted {
                 let px: Vec<_> = aux.unweighted[i].iter().map(|p| *p * scale).collect();
-                write_exr(&dir.join(format!("k{k}-s{s}-t{t}-unweighted.exr")), w, h, &[ExrLayer { name: "", pixels: &px }], meta)?;
+                write_exr(
+                    &dir.join(format!("k{k}-s{s}-t{t}-unweighted.exr")),
+                    w,
+                    h,
+                    &[ExrLayer {
+                        name: "",
+                        pixels: &px,
+                    }],
+                    meta,
+                )?;
             }
         }
     }

@@ -4,6 +4,7 @@
 
 pub mod bsdf;
 pub mod camera;
+pub mod cli;
 pub mod film;
 pub mod geometry;
 pub mod integrators;
@@ -15,4 +16,3 @@ pub mod sampling;
 pub mod scene;
 pub mod scene_file;
 pub mod stats;
-pub mod cli;

@@ -80,7 +80,9 @@ const ROWS_PER_TASK: u32 = 2;
 /// Renders `scene`. Fails only on setup errors (thread pool).
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
     let threads = if settings.threads == 0 {
-        std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
     } else {
         settings.threads
     };
@@ -91,14 +93,25 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     let (w, h) = (scene.camera.width, scene.camera.height);
     let npix = w as u64 * h as u64;
     let mut film = Film::new(w, h);
-    let states: Vec<Mutex<ThreadState>> = (0..threads).map(|_| Mutex::new(ThreadState::new(scene, &settings.integrator))).collect();
+    let states: Vec<Mutex<ThreadState>> = (0..threads)
+        .map(|_| Mutex::new(ThreadState::new(scene, &settings.integrator)))
+        .collect();
     let start = Instant::now();
     let progress = make_progress(settings, npix);
-    let cancelled = || settings.cancel.as_ref().is_some_and(|c| c.load(Ordering::Relaxed));
+    let cancelled = || {
+        settings
+            .cancel
+            .as_ref()
+            .is_some_and(|c| c.load(Ordering::Relaxed))
+    };
     let mut done: u32 = 0;
     let mut interrupted = false;
     // aim for passes of about a million samples so progress, time limits and interruption stay responsive
-    let pass_samples: u64 = if settings.time_limit.is_some() { 1 << 16 } else { 1 << 20 };
+    let pass_samples: u64 = if settings.time_limit.is_some() {
+        1 << 16
+    } else {
+        1 << 20
+    };
     let per_pass_target = (pass_samples / npix.max(1)).clamp(1, 1 << 16) as u32;
     while done < settings.spp {
         if cancelled() {
@@ -124,16 +137,31 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
                     let ti = rayon::current_thread_index().unwrap_or(0) % states.len();
                     let mut ts = states[ti].lock().expect("render thread state");
                     let y0 = chunk as u32 * ROWS_PER_TASK;
-                    for (i, ((s, q), c)) in sum.iter_mut().zip(sum_sq.iter_mut()).zip(count.iter_mut()).enumerate() {
+                    for (i, ((s, q), c)) in sum
+                        .iter_mut()
+                        .zip(sum_sq.iter_mut())
+                        .zip(count.iter_mut())
+                        .enumerate()
+                    {
                         let px = (i as u32) % w;
                         let py = y0 + (i as u32) / w;
                         let pixel_index = py as u64 * w as u64 + px as u64;
                         for k in 0..pass_spp {
                             let sample_index = first + k as u64;
                             ts.current = (px, py, sample_index);
-                            let mut sampler = Sampler::new(settings.seed, pixel_index, sample_index, 0);
-                            let mut light_sampler = Sampler::new(settings.seed, pixel_index, sample_index, 1);
-                            let v = sample_pixel(scene, &settings.integrator, px, py, &mut sampler, &mut light_sampler, &mut ts);
+                            let mut sampler =
+                                Sampler::new(settings.seed, pixel_index, sample_index, 0);
+                            let mut light_sampler =
+                                Sampler::new(settings.seed, pixel_index, sample_index, 1);
+                            let v = sample_pixel(
+                                scene,
+                                &settings.integrator,
+                                px,
+                                py,
+                                &mut sampler,
+                                &mut light_sampler,
+                                &mut ts,
+                            );
                             if is_valid_contribution(v) {
                                 *s += v;
                                 *q += v * v;
@@ -204,16 +232,20 @@ fn make_progress(settings: &RenderSettings, npix: u64) -> Option<indicatif::Prog
         Some(limit) => {
             let b = ProgressBar::new(limit.as_millis() as u64);
             b.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} time budget {percent}%  eta {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {bar:40} time budget {percent}%  eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             b
         }
         None => {
             let b = ProgressBar::new(npix * settings.spp as u64);
             b.set_style(
-                ProgressStyle::with_template("{spinner} [{elapsed_precise}] {bar:40} {percent}% {per_sec} eta {eta}")
-                    .unwrap_or_else(|_| ProgressStyle::default_bar()),
+                ProgressStyle::with_template(
+                    "{spinner} [{elapsed_precise}] {bar:40} {percent}% {per_sec} eta {eta}",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
             );
             b
         }

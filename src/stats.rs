@@ -17,7 +17,11 @@ impl MeanStderr {
         }
         let mean = values.iter().sum::<f64>() / n as f64;
         if n < 2 {
-            return MeanStderr { mean, stderr: f64::INFINITY, n };
+            return MeanStderr {
+                mean,
+                stderr: f64::INFINITY,
+                n,
+            };
         }
         let var = values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1) as f64;
         MeanStderr {

@@ -31,7 +31,13 @@ impl Diffuse {
     }
 
     #[inline]
-    pub fn sample(&self, wo: Vec3, _u_lobe: f32, u: Vec2, _mode: TransportMode) -> Option<BsdfSample> {
+    pub fn sample(
+        &self,
+        wo: Vec3,
+        _u_lobe: f32,
+        u: Vec2,
+        _mode: TransportMode,
+    ) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }

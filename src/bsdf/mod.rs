@@ -57,7 +57,13 @@ impl Bsdf {
     }
 
     #[inline]
-    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+    pub fn sample(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<BsdfSample> {
         match self {
             Bsdf::Diffuse(b) => b.sample(wo, u_lobe, u, mode),
         }
@@ -150,7 +156,9 @@ impl SurfaceBsdf {
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
         match self.local_pair(wo, wi) {
-            Some((o, i)) => self.bsdf.eval(o, i, mode) * self.shading_normal_correction(wo, wi, mode),
+            Some((o, i)) => {
+                self.bsdf.eval(o, i, mode) * self.shading_normal_correction(wo, wi, mode)
+            }
             None => Rgb::ZERO,
         }
     }
@@ -159,14 +167,23 @@ impl SurfaceBsdf {
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> (f32, f32) {
         match self.local_pair(wo, wi) {
-            Some((o, i)) => (self.bsdf.pdf(o, i, mode), self.bsdf.pdf(i, o, mode.adjoint())),
+            Some((o, i)) => (
+                self.bsdf.pdf(o, i, mode),
+                self.bsdf.pdf(i, o, mode.adjoint()),
+            ),
             None => (0.0, 0.0),
         }
     }
 
     /// Samples wi given wo.
     #[inline]
-    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<SurfaceSample> {
+    pub fn sample(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<SurfaceSample> {
         let wo_l = self.frame.to_local(wo);
         if wo_l.z == 0.0 || wo.dot(self.ng) == 0.0 {
             return None;

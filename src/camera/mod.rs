@@ -39,6 +39,7 @@ pub struct CameraSample {
 
 impl Camera {
     /// `fov_y_degrees` is the full vertical field of view. A zero `lens_radius` makes a pinhole.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         position: Vec3,
         look_at: Vec3,
@@ -58,7 +59,9 @@ impl Camera {
             return Err("camera up vector is parallel to the viewing direction".into());
         }
         if !(fov_y_degrees > 0.0 && fov_y_degrees < 180.0) {
-            return Err(format!("fov must be in (0, 180) degrees, got {fov_y_degrees}"));
+            return Err(format!(
+                "fov must be in (0, 180) degrees, got {fov_y_degrees}"
+            ));
         }
         if width == 0 || height == 0 {
             return Err("resolution must be at least 1x1".into());
@@ -81,7 +84,11 @@ impl Camera {
             tan_half,
             aspect,
             lens_radius,
-            focus_distance: if lens_radius > 0.0 { focus_distance } else { 1.0 },
+            focus_distance: if lens_radius > 0.0 {
+                focus_distance
+            } else {
+                1.0
+            },
             film_area: 4.0 * tan_half * tan_half * aspect,
             lens_area: if lens_radius > 0.0 {
                 std::f32::consts::PI * lens_radius * lens_radius
@@ -132,7 +139,11 @@ impl Camera {
         let l = self.lens_point(u_lens);
         let p_lens = Vec3::new(l.x, l.y, 0.0);
         let d_cam = (p_focus - p_lens).normalize();
-        Ray::new(self.frame.to_world(p_lens) + self.position, self.frame.to_world(d_cam), f32::INFINITY)
+        Ray::new(
+            self.frame.to_world(p_lens) + self.position,
+            self.frame.to_world(d_cam),
+            f32::INFINITY,
+        )
     }
 
     /// Raster position of the ray leaving world lens point `p_lens` in direction `dir`, if it lands on the film.
@@ -176,7 +187,10 @@ impl Camera {
         if cos <= 0.0 || self.raster(p_lens, dir).is_none() {
             return (0.0, 0.0);
         }
-        (1.0 / self.lens_area, 1.0 / (self.film_area * cos * cos * cos))
+        (
+            1.0 / self.lens_area,
+            1.0 / (self.film_area * cos * cos * cos),
+        )
     }
 
     /// Samples a lens point seen from `p_ref`; None if the point projects outside the image or lies behind.
@@ -219,13 +233,26 @@ mod tests {
     use super::*;
 
     fn cam(lens: f32) -> Camera {
-        Camera::new(Vec3::new(0.0, 1.0, 5.0), Vec3::ZERO, Vec3::Y, 40.0, 64, 48, lens, 4.0).unwrap()
+        Camera::new(
+            Vec3::new(0.0, 1.0, 5.0),
+            Vec3::ZERO,
+            Vec3::Y,
+            40.0,
+            64,
+            48,
+            lens,
+            4.0,
+        )
+        .unwrap()
     }
 
     #[test]
     fn generated_rays_project_back_to_their_raster_position() {
         for c in [cam(0.0), cam(0.2)] {
-            for (r, u) in [(Vec2::new(0.5, 0.5), Vec2::new(0.3, 0.8)), (Vec2::new(63.2, 47.9), Vec2::new(0.9, 0.1))] {
+            for (r, u) in [
+                (Vec2::new(0.5, 0.5), Vec2::new(0.3, 0.8)),
+                (Vec2::new(63.2, 47.9), Vec2::new(0.9, 0.1)),
+            ] {
                 let ray = c.generate_ray(r, u);
                 let back = c.raster(ray.o, ray.d).unwrap();
                 assert!((back - r).length() < 1e-2, "{r} -> {back}");
@@ -243,7 +270,10 @@ mod tests {
         let da = c.film_area as f64 / (n * n) as f64;
         for i in 0..n {
             for j in 0..n {
-                let r = Vec2::new((i as f32 + 0.5) / n as f32 * 64.0, (j as f32 + 0.5) / n as f32 * 48.0);
+                let r = Vec2::new(
+                    (i as f32 + 0.5) / n as f32 * 64.0,
+                    (j as f32 + 0.5) / n as f32 * 48.0,
+                );
                 let ray = c.generate_ray(r, Vec2::ZERO);
                 let cos = ray.d.dot(c.frame.n) as f64;
                 let (we, _) = c.importance(ray.o, ray.d);

@@ -7,16 +7,29 @@ use std::path::{Path, PathBuf};
 
 /// Writes `bytes_writer` to a temporary file next to `path`, then renames it over `path`.
 pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let name = path
         .file_name()
         .ok_or_else(|| anyhow!("{}: not a file path", path.display()))?
         .to_string_lossy()
         .into_owned();
     // keep the extension last: some writers pick the format from it
-    let tmp: PathBuf = dir.join(format!(".{}.{}.tmp.{}", name, std::process::id(), extension_of(path)));
+    let tmp: PathBuf = dir.join(format!(
+        ".{}.{}.tmp.{}",
+        name,
+        std::process::id(),
+        extension_of(path)
+    ));
     let result = write(&tmp).and_then(|_| {
-        std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot move the finished file into place", path.display()))
+        std::fs::rename(&tmp, path).with_context(|| {
+            format!(
+                "{}: cannot move the finished file into place",
+                path.display()
+            )
+        })
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -25,7 +38,9 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
 }
 
 fn extension_of(path: &Path) -> String {
-    path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default()
+    path.extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// Named RGB layers for an EXR file: the first is written as R, G, B; the others as `name.R`, `name.G`, `name.B`.
@@ -35,23 +50,40 @@ pub struct ExrLayer<'a> {
 }
 
 /// Writes an EXR image with string attributes (`key` → `value`) in its header.
-pub fn write_exr(path: &Path, width: u32, height: u32, layers: &[ExrLayer], metadata: &[(String, String)]) -> Result<()> {
+pub fn write_exr(
+    path: &Path,
+    width: u32,
+    height: u32,
+    layers: &[ExrLayer],
+    metadata: &[(String, String)],
+) -> Result<()> {
     use exr::prelude::*;
     let n = width as usize * height as usize;
     let mut channels: smallvec::SmallVec<[AnyChannel<FlatSamples>; 4]> = smallvec::SmallVec::new();
     for (li, layer) in layers.iter().enumerate() {
         if layer.pixels.len() != n {
-            return Err(anyhow!("internal error: layer {} has {} pixels, expected {n}", layer.name, layer.pixels.len()));
+            return Err(anyhow!(
+                "internal error: layer {} has {} pixels, expected {n}",
+                layer.name,
+                layer.pixels.len()
+            ));
         }
         for (ci, c) in ["R", "G", "B"].iter().enumerate() {
-            let name = if li == 0 { c.to_string() } else { format!("{}.{}", layer.name, c) };
+            let name = if li == 0 {
+                c.to_string()
+            } else {
+                format!("{}.{}", layer.name, c)
+            };
             let data: Vec<f32> = layer.pixels.iter().map(|p| p[ci]).collect();
             channels.push(AnyChannel::new(name.as_str(), FlatSamples::F32(data)));
         }
     }
     let mut attrs = LayerAttributes::named("veach");
     for (k, v) in metadata {
-        attrs.other.insert(Text::from(k.as_str()), AttributeValue::Text(Text::from(v.as_str())));
+        attrs.other.insert(
+            Text::from(k.as_str()),
+            AttributeValue::Text(Text::from(v.as_str())),
+        );
     }
     let layer = Layer::new(
         (width as usize, height as usize),
@@ -78,11 +110,17 @@ pub struct ExrImage {
 
 impl ExrImage {
     pub fn layer(&self, name: &str) -> Option<&[Rgb]> {
-        self.layers.iter().find(|(n, _)| n == name).map(|(_, p)| p.as_slice())
+        self.layers
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| p.as_slice())
     }
 
     pub fn meta(&self, key: &str) -> Option<&str> {
-        self.metadata.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.metadata
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 }
 
@@ -128,7 +166,12 @@ pub fn read_exr(path: &Path) -> Result<ExrImage> {
             (Some(r), Some(g), Some(b)) if r.len() == n && g.len() == n && b.len() == n => {
                 out.push((name, (0..n).map(|i| Rgb::new(r[i], g[i], b[i])).collect()));
             }
-            _ => return Err(anyhow!("{}: layer '{name}' lacks one of R, G, B", path.display())),
+            _ => {
+                return Err(anyhow!(
+                    "{}: layer '{name}' lacks one of R, G, B",
+                    path.display()
+                ))
+            }
         }
     }
     let mut metadata = Vec::new();
@@ -157,7 +200,13 @@ pub fn linear_to_srgb(x: f32) -> f32 {
 }
 
 /// Writes an 8-bit sRGB PNG preview: pixel · 2^exposure, sRGB-encoded, clamped to [0, 1].
-pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[Rgb], exposure: f32) -> Result<()> {
+pub fn write_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    exposure: f32,
+) -> Result<()> {
     let scale = 2f32.powf(exposure);
     let mut bytes = Vec::with_capacity(pixels.len() * 3);
     for p in pixels {
@@ -167,13 +216,18 @@ pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[Rgb], exposure:
         }
     }
     write_atomically(path, |tmp| {
-        let file = std::fs::File::create(tmp).with_context(|| format!("{}: cannot create", path.display()))?;
+        let file = std::fs::File::create(tmp)
+            .with_context(|| format!("{}: cannot create", path.display()))?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc.write_header().with_context(|| format!("{}: cannot write PNG", path.display()))?;
-        w.write_image_data(&bytes).with_context(|| format!("{}: cannot write PNG", path.display()))?;
-        w.finish().with_context(|| format!("{}: cannot write PNG", path.display()))?;
+        let mut w = enc
+            .write_header()
+            .with_context(|| format!("{}: cannot write PNG", path.display()))?;
+        w.write_image_data(&bytes)
+            .with_context(|| format!("{}: cannot write PNG", path.display()))?;
+        w.finish()
+            .with_context(|| format!("{}: cannot write PNG", path.display()))?;
         Ok(())
     })
 }

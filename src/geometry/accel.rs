@@ -70,7 +70,8 @@ impl Accel {
         } else {
             let mut params = BvhBuildParams::medium_build();
             params.pre_split = false; // keep primitive_indices a permutation of our triangles
-            let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(&bvh_tris, params, &mut build_time);
+            let bvh =
+                obvhs::cwbvh::builder::build_cwbvh_from_tris(&bvh_tris, params, &mut build_time);
             // reorder to slot order
             let order = &bvh.primitive_indices;
             tris = order.iter().map(|&i| tris[i as usize]).collect();
@@ -89,9 +90,17 @@ impl Accel {
                     max: Vec3A::from(s.center + Vec3::splat(s.radius)),
                 })
                 .collect();
-            let b = obvhs::bvh2::builder::build_bvh2(&aabbs, BvhBuildParams::medium_build(), &mut build_time);
+            let b = obvhs::bvh2::builder::build_bvh2(
+                &aabbs,
+                BvhBuildParams::medium_build(),
+                &mut build_time,
+            );
             let ids: Vec<u32> = b.primitive_indices.clone();
-            (ids.iter().map(|&i| spheres[i as usize]).collect(), ids, Some(b))
+            (
+                ids.iter().map(|&i| spheres[i as usize]).collect(),
+                ids,
+                Some(b),
+            )
         } else {
             (spheres.to_vec(), (0..spheres.len() as u32).collect(), None)
         };
@@ -152,7 +161,11 @@ impl Accel {
             let bray = BvhRay::new(ray.o.into(), ray.d.into(), 0.0, t_max);
             let mut hit = RayHit::none();
             let sp = &self.spheres;
-            b.ray_traverse(bray, &mut hit, |r, id| sp[id].intersect(ray.o, ray.d, r.tmax).unwrap_or(f32::INFINITY));
+            b.ray_traverse(bray, &mut hit, |r, id| {
+                sp[id]
+                    .intersect(ray.o, ray.d, r.tmax)
+                    .unwrap_or(f32::INFINITY)
+            });
             if hit.t < t_max {
                 best = Some(Hit {
                     t: hit.t,
@@ -181,7 +194,11 @@ impl Accel {
     /// first hit found.
     #[inline]
     pub fn any_hit(&self, ray: &Ray) -> bool {
-        for s in self.spheres.iter().take(if self.sphere_bvh.is_some() { 0 } else { usize::MAX }) {
+        for s in self.spheres.iter().take(if self.sphere_bvh.is_some() {
+            0
+        } else {
+            usize::MAX
+        }) {
             if s.intersect(ray.o, ray.d, ray.t_max).is_some() {
                 return true;
             }
@@ -189,7 +206,11 @@ impl Accel {
         if let Some(b) = &self.sphere_bvh {
             let bray = BvhRay::new(ray.o.into(), ray.d.into(), 0.0, ray.t_max);
             let sp = &self.spheres;
-            if !b.ray_traverse_miss(bray, |r, id| sp[id].intersect(ray.o, ray.d, r.tmax).unwrap_or(f32::INFINITY)) {
+            if !b.ray_traverse_miss(bray, |r, id| {
+                sp[id]
+                    .intersect(ray.o, ray.d, r.tmax)
+                    .unwrap_or(f32::INFINITY)
+            }) {
                 return true;
             }
         }

@@ -22,7 +22,11 @@ impl SurfaceInteraction {
     /// The origin of a ray leaving this point in direction `d`: offset off the surface on `d`'s side.
     #[inline]
     pub fn spawn_origin(&self, d: Vec3) -> Vec3 {
-        let n = if d.dot(self.ng) >= 0.0 { self.ng } else { -self.ng };
+        let n = if d.dot(self.ng) >= 0.0 {
+            self.ng
+        } else {
+            -self.ng
+        };
         crate::math::offset_ray_origin(self.p, n)
     }
 }

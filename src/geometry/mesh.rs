@@ -22,7 +22,12 @@ pub struct TriangleData {
 /// Möller–Trumbore ray/triangle intersection. Returns (t, b1, b2) with t in (0, t_max): the hit point is
 /// (1 − b1 − b2) v0 + b1 v1 + b2 v2.
 #[inline(always)]
-pub fn intersect_triangle(tri: &TriangleData, o: Vec3, d: Vec3, t_max: f32) -> Option<(f32, f32, f32)> {
+pub fn intersect_triangle(
+    tri: &TriangleData,
+    o: Vec3,
+    d: Vec3,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
     let p = d.cross(tri.e2);
     let det = tri.e1.dot(p);
     if det == 0.0 || !det.is_finite() {
@@ -107,7 +112,12 @@ impl Mesh {
     /// An axis-aligned quad `corner + s·edge_u + t·edge_v`, s, t ∈ [0, 1], normal along edge_u × edge_v.
     pub fn quad(corner: Vec3, edge_u: Vec3, edge_v: Vec3) -> Mesh {
         Mesh {
-            positions: vec![corner, corner + edge_u, corner + edge_u + edge_v, corner + edge_v],
+            positions: vec![
+                corner,
+                corner + edge_u,
+                corner + edge_u + edge_v,
+                corner + edge_v,
+            ],
             normals: None,
             uvs: Some(vec![
                 Vec2::new(0.0, 0.0),
@@ -123,12 +133,36 @@ impl Mesh {
     pub fn cube() -> Mesh {
         let mut m = Mesh::default();
         let faces: [(Vec3, Vec3, Vec3); 6] = [
-            (Vec3::new(1.0, -1.0, 1.0), Vec3::new(0.0, 0.0, -2.0), Vec3::new(0.0, 2.0, 0.0)), // +x
-            (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(0.0, 0.0, 2.0), Vec3::new(0.0, 2.0, 0.0)), // -x
-            (Vec3::new(-1.0, 1.0, 1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, -2.0)), // +y
-            (Vec3::new(-1.0, -1.0, -1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 0.0, 2.0)), // -y
-            (Vec3::new(-1.0, -1.0, 1.0), Vec3::new(2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), // +z
-            (Vec3::new(1.0, -1.0, -1.0), Vec3::new(-2.0, 0.0, 0.0), Vec3::new(0.0, 2.0, 0.0)), // -z
+            (
+                Vec3::new(1.0, -1.0, 1.0),
+                Vec3::new(0.0, 0.0, -2.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ), // +x
+            (
+                Vec3::new(-1.0, -1.0, -1.0),
+                Vec3::new(0.0, 0.0, 2.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ), // -x
+            (
+                Vec3::new(-1.0, 1.0, 1.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, -2.0),
+            ), // +y
+            (
+                Vec3::new(-1.0, -1.0, -1.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, 2.0),
+            ), // -y
+            (
+                Vec3::new(-1.0, -1.0, 1.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ), // +z
+            (
+                Vec3::new(1.0, -1.0, -1.0),
+                Vec3::new(-2.0, 0.0, 0.0),
+                Vec3::new(0.0, 2.0, 0.0),
+            ), // -z
         ];
         for (c, u, v) in faces {
             m.append(&Mesh::quad(c, u, v));
@@ -147,13 +181,17 @@ impl Mesh {
             let theta = std::f32::consts::PI * i as f32 / n_theta as f32;
             for j in 0..=n_phi {
                 let phi = 2.0 * std::f32::consts::PI * j as f32 / n_phi as f32;
-                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin());
+                let n = Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    theta.sin() * phi.sin(),
+                );
                 m.positions.push(center + radius * n);
                 m.normals.as_mut().unwrap().push(n);
-                m.uvs
-                    .as_mut()
-                    .unwrap()
-                    .push(Vec2::new(j as f32 / n_phi as f32, i as f32 / n_theta as f32));
+                m.uvs.as_mut().unwrap().push(Vec2::new(
+                    j as f32 / n_phi as f32,
+                    i as f32 / n_theta as f32,
+                ));
             }
         }
         let row = n_phi + 1;
@@ -178,8 +216,12 @@ impl Mesh {
         let base = self.positions.len() as u32;
         let was_empty = self.positions.is_empty();
         self.positions.extend_from_slice(&other.positions);
-        self.indices
-            .extend(other.indices.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
+        self.indices.extend(
+            other
+                .indices
+                .iter()
+                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+        );
         match (&mut self.normals, &other.normals) {
             (Some(a), Some(b)) => a.extend_from_slice(b),
             (None, Some(b)) if was_empty => self.normals = Some(b.clone()),
@@ -235,7 +277,8 @@ mod tests {
             e1: Vec3::X,
             e2: Vec3::Y,
         };
-        let (t, b1, b2) = intersect_triangle(&tri, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 10.0).unwrap();
+        let (t, b1, b2) =
+            intersect_triangle(&tri, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 10.0).unwrap();
         assert!((t - 1.0).abs() < 1e-6 && (b1 - 0.25).abs() < 1e-6 && (b2 - 0.25).abs() < 1e-6);
         assert!(intersect_triangle(&tri, Vec3::new(0.75, 0.75, 1.0), -Vec3::Z, 10.0).is_none());
         assert!(intersect_triangle(&tri, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 0.5).is_none());

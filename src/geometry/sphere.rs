@@ -92,7 +92,9 @@ mod tests {
         };
         let t = s.intersect(Vec3::ZERO, -Vec3::Z, f32::INFINITY).unwrap();
         assert!((t - 4.0).abs() < 1e-5);
-        let t = s.intersect(Vec3::new(0.0, 0.0, -5.0), Vec3::X, f32::INFINITY).unwrap();
+        let t = s
+            .intersect(Vec3::new(0.0, 0.0, -5.0), Vec3::X, f32::INFINITY)
+            .unwrap();
         assert!((t - 1.0).abs() < 1e-6);
         assert!(s.intersect(Vec3::ZERO, Vec3::Z, f32::INFINITY).is_none());
         assert!(s.intersect(Vec3::ZERO, -Vec3::Z, 3.0).is_none());

@@ -33,7 +33,11 @@ impl AuxImages {
     pub fn new(req: &AuxRequest, width: u32, height: u32, max_depth: u32) -> Self {
         let n = width as usize * height as usize;
         let k_max = req.strategies_up_to.unwrap_or(0).min(max_depth);
-        let count = if k_max > 0 { strategy_index(k_max, 1) + 1 } else { 0 };
+        let count = if k_max > 0 {
+            strategy_index(k_max, 1) + 1
+        } else {
+            0
+        };
         AuxImages {
             k_max,
             width,
@@ -79,7 +83,12 @@ impl AuxImages {
             .iter_mut()
             .chain(self.unweighted.iter_mut())
             .chain(self.per_depth.iter_mut())
-            .zip(o.strategies.iter().chain(o.unweighted.iter()).chain(o.per_depth.iter()))
+            .zip(
+                o.strategies
+                    .iter()
+                    .chain(o.unweighted.iter())
+                    .chain(o.per_depth.iter()),
+            )
         {
             for (x, y) in a.iter_mut().zip(b) {
                 *x += *y;

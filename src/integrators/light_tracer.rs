@@ -8,14 +8,30 @@ use crate::sampling::Sampler;
 use crate::scene::Scene;
 
 /// Traces one light path and splats its camera connections.
-pub fn sample(scene: &Scene, settings: &IntegratorSettings, sampler: &mut Sampler, ts: &mut ThreadState) {
+pub fn sample(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    sampler: &mut Sampler,
+    ts: &mut ThreadState,
+) {
     let mut buf = std::mem::take(&mut ts.bdpt);
-    subpath::light_subpath(scene, settings.max_depth, settings.rr_depth, sampler, &mut buf.light, ts);
+    subpath::light_subpath(
+        scene,
+        settings.max_depth,
+        settings.rr_depth,
+        sampler,
+        &mut buf.light,
+        ts,
+    );
     ts.light_paths += 1;
     let record = ts.aux.enabled();
     for s in 1..=buf.light.len() {
-        if let Some(conn) = connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays) {
-            let r = conn.raster.expect("t = 1 connections carry a raster position");
+        if let Some(conn) =
+            connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays)
+        {
+            let r = conn
+                .raster
+                .expect("t = 1 connections carry a raster position");
             if ts.splat(r, conn.c) && record {
                 let i = ts.pixel_index(r);
                 ts.aux.record_strategy(s as u32, 1, i, conn.c, 1.0);

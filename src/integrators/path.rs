@@ -9,7 +9,14 @@ use crate::scene::Scene;
 use glam::Vec2;
 
 /// One camera sample of pixel (px, py).
-pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sampler: &mut Sampler, ts: &mut ThreadState) -> Rgb {
+pub fn sample(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    px: u32,
+    py: u32,
+    sampler: &mut Sampler,
+    ts: &mut ThreadState,
+) -> Rgb {
     let raster = Vec2::new(px as f32, py as f32) + sampler.next_2d();
     let ray = scene.camera.generate_ray(raster, sampler.next_2d());
     let pixel = (py * scene.camera.width + px) as usize;
@@ -19,7 +26,14 @@ pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sa
 /// Radiance arriving along `ray` (camera rays carry weight 1), estimated with at most `max_depth` segments.
 /// MIS uses `settings.mis`; the CLI defaults the path tracer to [`DEFAULT_MIS`], the power heuristic
 /// (Veach's recommendation for combining two strategies).
-pub fn li(scene: &Scene, settings: &IntegratorSettings, mut ray: Ray, sampler: &mut Sampler, ts: &mut ThreadState, pixel: usize) -> Rgb {
+pub fn li(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    mut ray: Ray,
+    sampler: &mut Sampler,
+    ts: &mut ThreadState,
+    pixel: usize,
+) -> Rgb {
     let mis = settings.mis;
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;

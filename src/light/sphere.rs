@@ -51,7 +51,8 @@ impl SphereLight {
                 let n = s.normal_at(p);
                 let to = p - p_ref;
                 let dist2 = to.length_squared();
-                let pdf = area_to_solid_angle(1.0 / s.area(), (to / dist2.sqrt()).dot(n).abs(), dist2);
+                let pdf =
+                    area_to_solid_angle(1.0 / s.area(), (to / dist2.sqrt()).dot(n).abs(), dist2);
                 (p, n, pdf)
             }
         };
@@ -79,7 +80,11 @@ impl SphereLight {
             None => {
                 let d = p - p_ref;
                 let dist2 = d.length_squared();
-                area_to_solid_angle(1.0 / self.sphere.area(), (d / dist2.sqrt()).dot(n).abs(), dist2)
+                area_to_solid_angle(
+                    1.0 / self.sphere.area(),
+                    (d / dist2.sqrt()).dot(n).abs(),
+                    dist2,
+                )
             }
         }
     }

@@ -16,7 +16,12 @@ pub struct TriangleLight {
 impl TriangleLight {
     pub fn new(v: [Vec3; 3], n: Vec3, emission: AreaEmission) -> Self {
         let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length();
-        TriangleLight { v, n, area, emission }
+        TriangleLight {
+            v,
+            n,
+            area,
+            emission,
+        }
     }
 
     #[inline]

@@ -53,7 +53,7 @@ mod tests {
     #[test]
     fn offset_moves_to_the_normal_side_at_every_scale() {
         for scale in [1e-3f32, 1.0, 1e3, 1e5] {
-            for n in [Vec3::X, -Vec3::Y, Vec3::new(0.5, -0.5, 0.7071).normalize()] {
+            for n in [Vec3::X, -Vec3::Y, Vec3::new(0.5, -0.5, 0.8).normalize()] {
                 let p = Vec3::new(0.37, -1.3, 2.1) * scale;
                 let q = offset_ray_origin(p, n);
                 assert!((q - p).dot(n) > 0.0, "scale {scale} n {n}: {p} -> {q}");

@@ -19,7 +19,11 @@ impl Distribution1D {
         for &w in weights {
             let w = w.max(0.0) as f64;
             acc += w;
-            cdf.push(if total > 0.0 { (acc / total) as f32 } else { 0.0 });
+            cdf.push(if total > 0.0 {
+                (acc / total) as f32
+            } else {
+                0.0
+            });
             pmf.push(if total > 0.0 { (w / total) as f32 } else { 0.0 });
         }
         if total > 0.0 {
@@ -97,8 +101,8 @@ mod tests {
             counts[i] += 1;
         }
         assert_eq!(counts[1], 0);
-        for i in 0..4 {
-            assert!((counts[i] as f32 / n as f32 - d.pmf(i)).abs() < 1e-3);
+        for (i, &c) in counts.iter().enumerate() {
+            assert!((c as f32 / n as f32 - d.pmf(i)).abs() < 1e-3);
         }
         assert!(Distribution1D::new(&[0.0, 0.0]).sample(0.5).is_none());
     }

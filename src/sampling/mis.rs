@@ -80,7 +80,11 @@ mod tests {
 
     #[test]
     fn two_strategy_weights_sum_to_one() {
-        for h in [MisHeuristic::Balance, MisHeuristic::Power, MisHeuristic::Uniform] {
+        for h in [
+            MisHeuristic::Balance,
+            MisHeuristic::Power,
+            MisHeuristic::Uniform,
+        ] {
             for (a, b) in [(1.0, 2.0), (0.3, 1e-3), (5.0, 5.0), (1e30, 1e-30)] {
                 let s = h.weight2(a, b) + h.weight2(b, a);
                 assert!((s - 1.0).abs() < 1e-6, "{h:?} {a} {b}: {s}");

@@ -48,11 +48,20 @@ impl SceneBuilder {
     }
 
     pub fn material_id(&self, name: &str) -> Option<u32> {
-        self.materials.iter().position(|m| m.name == name).map(|i| i as u32)
+        self.materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| i as u32)
     }
 
     /// Adds a mesh (degenerate triangles are dropped; returns how many).
-    pub fn mesh(&mut self, name: &str, mut mesh: Mesh, material: u32, emission: Option<AreaEmission>) -> usize {
+    pub fn mesh(
+        &mut self,
+        name: &str,
+        mut mesh: Mesh,
+        material: u32,
+        emission: Option<AreaEmission>,
+    ) -> usize {
         let dropped = mesh.drop_degenerate();
         self.shapes.push(Shape {
             geometry: ShapeGeometry::Mesh(self.meshes.len() as u32),
@@ -66,7 +75,13 @@ impl SceneBuilder {
         dropped
     }
 
-    pub fn sphere(&mut self, name: &str, sphere: Sphere, material: u32, emission: Option<AreaEmission>) {
+    pub fn sphere(
+        &mut self,
+        name: &str,
+        sphere: Sphere,
+        material: u32,
+        emission: Option<AreaEmission>,
+    ) {
         self.shapes.push(Shape {
             geometry: ShapeGeometry::Sphere(self.spheres.len() as u32),
             material,
@@ -79,7 +94,10 @@ impl SceneBuilder {
     }
 
     pub fn point_light(&mut self, position: Vec3, intensity: Rgb) {
-        self.point_lights.push(PointLight { position, intensity });
+        self.point_lights.push(PointLight {
+            position,
+            intensity,
+        });
     }
 
     pub fn camera(&mut self, camera: Camera) {
@@ -108,7 +126,10 @@ impl SceneBuilder {
                         let mut n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
                         // the same orientation rule as Scene::interaction
                         if let Some(ns) = &m.normals {
-                            if n.dot(ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize]) < 0.0 {
+                            if n.dot(
+                                ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize],
+                            ) < 0.0
+                            {
                                 n = -n;
                             }
                         }

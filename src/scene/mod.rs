@@ -117,7 +117,11 @@ impl Scene {
                 let mut ng = (b - a).cross(c - a).normalize();
                 let mut ns = ng;
                 if let Some(normals) = &m.normals {
-                    let (n0, n1, n2) = (normals[idx[0] as usize], normals[idx[1] as usize], normals[idx[2] as usize]);
+                    let (n0, n1, n2) = (
+                        normals[idx[0] as usize],
+                        normals[idx[1] as usize],
+                        normals[idx[2] as usize],
+                    );
                     if ng.dot(n0 + n1 + n2) < 0.0 {
                         ng = -ng;
                     }
@@ -126,7 +130,11 @@ impl Scene {
                     ns = if n.dot(ng) > 0.0 { n } else { ng };
                 }
                 let uv = match &m.uvs {
-                    Some(uv) => b0 * uv[idx[0] as usize] + b1 * uv[idx[1] as usize] + b2 * uv[idx[2] as usize],
+                    Some(uv) => {
+                        b0 * uv[idx[0] as usize]
+                            + b1 * uv[idx[1] as usize]
+                            + b2 * uv[idx[2] as usize]
+                    }
                     None => Vec2::new(b1, b2),
                 };
                 let shape_id = self.mesh_shape[mesh as usize];

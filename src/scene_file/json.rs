@@ -23,7 +23,9 @@ impl<'de> Deserialize<'de> for Num {
         let x = f64::deserialize(d)?;
         let y = x as f32;
         if !x.is_finite() || !y.is_finite() {
-            return Err(serde::de::Error::custom(format!("number {x} is not finite in single precision")));
+            return Err(serde::de::Error::custom(format!(
+                "number {x} is not finite in single precision"
+            )));
         }
         Ok(Num(y))
     }
@@ -182,12 +184,38 @@ enum ShapeDef {
 impl ShapeDef {
     fn common(&self) -> Common {
         let (material, emission, emission_two_sided, transform, name) = match self {
-            ShapeDef::Obj { material, emission, emission_two_sided, transform, name, .. }
-            | ShapeDef::Quad { material, emission, emission_two_sided, transform, name, .. }
-            | ShapeDef::Box { material, emission, emission_two_sided, transform, name, .. }
-            | ShapeDef::Sphere { material, emission, emission_two_sided, transform, name, .. } => {
-                (material, emission, emission_two_sided, transform, name)
+            ShapeDef::Obj {
+                material,
+                emission,
+                emission_two_sided,
+                transform,
+                name,
+                ..
             }
+            | ShapeDef::Quad {
+                material,
+                emission,
+                emission_two_sided,
+                transform,
+                name,
+                ..
+            }
+            | ShapeDef::Box {
+                material,
+                emission,
+                emission_two_sided,
+                transform,
+                name,
+                ..
+            }
+            | ShapeDef::Sphere {
+                material,
+                emission,
+                emission_two_sided,
+                transform,
+                name,
+                ..
+            } => (material, emission, emission_two_sided, transform, name),
         };
         Common {
             material: material.clone(),
@@ -204,7 +232,10 @@ impl ShapeDef {
 enum TransformOp {
     Translate(V3),
     Scale(ScaleArg),
-    Rotate { axis: V3, angle: Num },
+    Rotate {
+        axis: V3,
+        angle: Num,
+    },
     /// 16 numbers, row-major
     Matrix([Num; 16]),
 }
@@ -271,20 +302,28 @@ fn transform_of(ops: &[TransformOp], ctx: &Ctx, path: &str) -> Result<Transform,
             TransformOp::Rotate { axis, angle } => {
                 let a = v3(axis);
                 if a.length_squared() == 0.0 {
-                    return Err(ctx.err(&format!("{path}[{i}].rotate.axis"), "rotation axis is zero"));
+                    return Err(
+                        ctx.err(&format!("{path}[{i}].rotate.axis"), "rotation axis is zero")
+                    );
                 }
                 Mat4::from_axis_angle(a.normalize(), angle.0.to_radians())
             }
             TransformOp::Matrix(v) => {
                 let r: Vec<f32> = v.iter().map(|x| x.0).collect();
                 Mat4::from_cols_array(&[
-                    r[0], r[4], r[8], r[12], r[1], r[5], r[9], r[13], r[2], r[6], r[10], r[14], r[3], r[7], r[11], r[15],
+                    r[0], r[4], r[8], r[12], r[1], r[5], r[9], r[13], r[2], r[6], r[10], r[14],
+                    r[3], r[7], r[11], r[15],
                 ])
             }
         };
         m = step * m;
     }
-    Transform::new(m).ok_or_else(|| ctx.err(path, "the transform is singular (zero scale?) or not finite"))
+    Transform::new(m).ok_or_else(|| {
+        ctx.err(
+            path,
+            "the transform is singular (zero scale?) or not finite",
+        )
+    })
 }
 
 pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError> {
@@ -321,13 +360,22 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     let (lens, focus) = match c.kind {
         CameraType::Perspective => {
             if c.aperture_radius.is_some() || c.focus_distance.is_some() {
-                return Err(ctx.err("camera", "aperture_radius and focus_distance belong to a \"thin_lens\" camera"));
+                return Err(ctx.err(
+                    "camera",
+                    "aperture_radius and focus_distance belong to a \"thin_lens\" camera",
+                ));
             }
             (0.0, 1.0)
         }
         CameraType::ThinLens => {
-            let r = c.aperture_radius.ok_or_else(|| ctx.err("camera", "a thin_lens camera needs aperture_radius"))?.0;
-            let d = c.focus_distance.ok_or_else(|| ctx.err("camera", "a thin_lens camera needs focus_distance"))?.0;
+            let r = c
+                .aperture_radius
+                .ok_or_else(|| ctx.err("camera", "a thin_lens camera needs aperture_radius"))?
+                .0;
+            let d = c
+                .focus_distance
+                .ok_or_else(|| ctx.err("camera", "a thin_lens camera needs focus_distance"))?
+                .0;
             if r <= 0.0 {
                 return Err(ctx.err("camera.aperture_radius", "must be positive"));
             }
@@ -336,9 +384,22 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     };
     let [w, h] = c.resolution;
     if w == 0 || h == 0 || w > 1 << 15 || h > 1 << 15 {
-        return Err(ctx.err("camera.resolution", format!("{w}x{h} is outside 1x1 … 32768x32768")));
+        return Err(ctx.err(
+            "camera.resolution",
+            format!("{w}x{h} is outside 1x1 … 32768x32768"),
+        ));
     }
-    let cam = Camera::new(v3(&c.position), v3(&c.look_at), v3(&c.up), c.fov.0, w, h, lens, focus).map_err(|m| ctx.err("camera", m))?;
+    let cam = Camera::new(
+        v3(&c.position),
+        v3(&c.look_at),
+        v3(&c.up),
+        c.fov.0,
+        w,
+        h,
+        lens,
+        focus,
+    )
+    .map_err(|m| ctx.err("camera", m))?;
     b.camera(cam);
 
     // render defaults
@@ -346,7 +407,10 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     if let Some(r) = &f.render {
         if let Some(i) = &r.integrator {
             if crate::integrators::IntegratorKind::parse(i).is_none() {
-                return Err(ctx.err("render.integrator", format!("unknown integrator \"{i}\": expected path, light or bdpt")));
+                return Err(ctx.err(
+                    "render.integrator",
+                    format!("unknown integrator \"{i}\": expected path, light or bdpt"),
+                ));
             }
             d.integrator = i.clone();
         }
@@ -375,7 +439,10 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             MaterialDef::Diffuse { albedo, two_sided } => {
                 let a = v3(albedo);
                 if a.min_element() < 0.0 || a.max_element() > 1.0 {
-                    return Err(ctx.err(&format!("{path}.albedo"), "albedo components must lie in [0, 1]"));
+                    return Err(ctx.err(
+                        &format!("{path}.albedo"),
+                        "albedo components must lie in [0, 1]",
+                    ));
                 }
                 let mut mm = Material::diffuse(name, a);
                 mm.two_sided = *two_sided;
@@ -389,14 +456,19 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     for (i, s) in f.shapes.iter().enumerate() {
         let path = format!("shapes[{i}]");
         let com = s.common();
-        let material = b
-            .material_id(&com.material)
-            .ok_or_else(|| ctx.err(&format!("{path}.material"), format!("unknown material \"{}\"", com.material)))?;
+        let material = b.material_id(&com.material).ok_or_else(|| {
+            ctx.err(
+                &format!("{path}.material"),
+                format!("unknown material \"{}\"", com.material),
+            )
+        })?;
         let emission = match com.emission {
             Some(e) => {
                 let e = v3(&e);
                 if e.min_element() < 0.0 {
-                    return Err(ctx.err(&format!("{path}.emission"), "emission must not be negative"));
+                    return Err(
+                        ctx.err(&format!("{path}.emission"), "emission must not be negative")
+                    );
                 }
                 Some(AreaEmission {
                     radiance: e,
@@ -408,15 +480,27 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         let xf = transform_of(&com.transform, &ctx, &format!("{path}.transform"))?;
         let name = com.name.clone().unwrap_or_else(|| path.clone());
         let mesh = match s {
-            ShapeDef::Obj { file: rel, flat, .. } => {
+            ShapeDef::Obj {
+                file: rel, flat, ..
+            } => {
                 let full: PathBuf = base.join(rel);
-                let mut m = obj::load_obj(&full).map_err(|msg| ctx.err(&format!("{path}.file"), format!("{}: {msg}", full.display())))?;
+                let mut m = obj::load_obj(&full).map_err(|msg| {
+                    ctx.err(
+                        &format!("{path}.file"),
+                        format!("{}: {msg}", full.display()),
+                    )
+                })?;
                 if *flat {
                     m.normals = None;
                 }
                 Some(m)
             }
-            ShapeDef::Quad { corner, edge_u, edge_v, .. } => {
+            ShapeDef::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                ..
+            } => {
                 let (u, v) = (v3(edge_u), v3(edge_v));
                 if u.cross(v).length_squared() == 0.0 {
                     return Err(ctx.err(&path, "quad edges are parallel or zero"));
@@ -426,14 +510,25 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             ShapeDef::Box { min, max, .. } => {
                 let (lo, hi) = (v3(min), v3(max));
                 if !(hi.cmpgt(lo).all()) {
-                    return Err(ctx.err(&format!("{path}.max"), "box max must exceed min on every axis"));
+                    return Err(ctx.err(
+                        &format!("{path}.max"),
+                        "box max must exceed min on every axis",
+                    ));
                 }
                 let mut m = Mesh::cube();
-                let to = Transform::new(Mat4::from_translation(0.5 * (lo + hi)) * Mat4::from_scale(0.5 * (hi - lo))).expect("box transform");
+                let to = Transform::new(
+                    Mat4::from_translation(0.5 * (lo + hi)) * Mat4::from_scale(0.5 * (hi - lo)),
+                )
+                .expect("box transform");
                 m.transform(&to);
                 Some(m)
             }
-            ShapeDef::Sphere { center, radius, flip_normals, .. } => {
+            ShapeDef::Sphere {
+                center,
+                radius,
+                flip_normals,
+                ..
+            } => {
                 if radius.0 <= 0.0 {
                     return Err(ctx.err(&format!("{path}.radius"), "radius must be positive"));
                 }
@@ -443,7 +538,10 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
                 let ortho = xf.vector(Vec3::X).dot(xf.vector(Vec3::Y)).abs() < 1e-4 * sx * sy;
                 if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
-                    return Err(ctx.err(&format!("{path}.transform"), "a sphere's transform must scale uniformly"));
+                    return Err(ctx.err(
+                        &format!("{path}.transform"),
+                        "a sphere's transform must scale uniformly",
+                    ));
                 }
                 b.sphere(
                     &name,
@@ -465,17 +563,26 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             }
             let dropped = b.mesh(&name, m, material, emission);
             if dropped > 0 {
-                warnings.push(format!("{}: {path}: dropped {dropped} degenerate triangle(s)", file.display()));
+                warnings.push(format!(
+                    "{}: {path}: dropped {dropped} degenerate triangle(s)",
+                    file.display()
+                ));
             }
         }
     }
 
     for (i, l) in f.lights.iter().enumerate() {
         match l {
-            LightDef::Point { position, intensity } => {
+            LightDef::Point {
+                position,
+                intensity,
+            } => {
                 let it = v3(intensity);
                 if it.min_element() < 0.0 {
-                    return Err(ctx.err(&format!("lights[{i}].intensity"), "intensity must not be negative"));
+                    return Err(ctx.err(
+                        &format!("lights[{i}].intensity"),
+                        "intensity must not be negative",
+                    ));
                 }
                 b.point_light(v3(position), it);
             }
@@ -483,8 +590,10 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     }
     let scene = b.build().map_err(|m| ctx.err("", m))?;
     if scene.lights.is_empty() {
-        warnings.push(format!("{}: the scene has no lights: the image will be black", file.display()));
+        warnings.push(format!(
+            "{}: the scene has no lights: the image will be black",
+            file.display()
+        ));
     }
     Ok((scene, warnings))
 }
-

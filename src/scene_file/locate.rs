@@ -51,7 +51,9 @@ impl Scan<'_> {
             match self.b[self.i] {
                 b'\\' => self.i += 2,
                 b'"' => {
-                    let s = std::str::from_utf8(&self.b[start..self.i]).ok()?.to_string();
+                    let s = std::str::from_utf8(&self.b[start..self.i])
+                        .ok()?
+                        .to_string();
                     self.i += 1;
                     return Some(s);
                 }
@@ -143,7 +145,10 @@ impl Scan<'_> {
 /// (line, column), both from 1, of the value at `path`.
 pub fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
     let segs = parse_path(path)?;
-    let mut sc = Scan { b: text.as_bytes(), i: 0 };
+    let mut sc = Scan {
+        b: text.as_bytes(),
+        i: 0,
+    };
     for s in &segs {
         sc.enter(s)?;
     }

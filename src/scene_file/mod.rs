@@ -43,7 +43,9 @@ pub type Warnings = Vec<String>;
 
 /// Loads a scene, choosing the format by extension.
 pub fn load(path: &Path) -> Result<(Scene, Warnings), SceneError> {
-    let ext = path.extension().map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
     match ext.as_deref() {
         Some("json") => json::load(path),
         _ => Err(SceneError {

@@ -7,7 +7,11 @@ use std::path::Path;
 
 pub fn load_obj(path: &Path) -> Result<Mesh, String> {
     if !path.is_file() {
-        return Err(if path.exists() { "not a file".into() } else { "no such file".into() });
+        return Err(if path.exists() {
+            "not a file".into()
+        } else {
+            "no such file".into()
+        });
     }
     let opts = tobj::LoadOptions {
         single_index: true,
@@ -15,7 +19,8 @@ pub fn load_obj(path: &Path) -> Result<Mesh, String> {
         ignore_points: true,
         ignore_lines: true,
     };
-    let (models, _materials) = tobj::load_obj(path, &opts).map_err(|e| format!("cannot load OBJ: {e}"))?;
+    let (models, _materials) =
+        tobj::load_obj(path, &opts).map_err(|e| format!("cannot load OBJ: {e}"))?;
     let mut mesh = Mesh::default();
     let mut all_normals = true;
     let mut all_uvs = true;
@@ -29,7 +34,11 @@ pub fn load_obj(path: &Path) -> Result<Mesh, String> {
             mesh.positions.push(Vec3::new(v[0], v[1], v[2]));
         }
         if mm.normals.len() == mm.positions.len() && nv > 0 {
-            normals.extend(mm.normals.chunks_exact(3).map(|n| Vec3::new(n[0], n[1], n[2])));
+            normals.extend(
+                mm.normals
+                    .chunks_exact(3)
+                    .map(|n| Vec3::new(n[0], n[1], n[2])),
+            );
         } else {
             all_normals = false;
         }

@@ -20,7 +20,15 @@ pub struct Connection {
 }
 
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
-pub fn connect(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usize, sampler: &mut Sampler, rays: &mut u64) -> Option<Connection> {
+pub fn connect(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    rays: &mut u64,
+) -> Option<Connection> {
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
@@ -53,7 +61,12 @@ pub fn connect(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usi
         }
         // W_e / p_ω(lens seen from a) = W_e · cos_lens · A_lens / d²
         let c = a.beta * f_a * a.abs_cos(cs.wi) * (cs.importance / cs.pdf);
-        let lens = Vertex::camera(cs.p_lens, scene.camera.frame.n, Rgb::splat(scene.camera.lens_area()), 1.0 / scene.camera.lens_area());
+        let lens = Vertex::camera(
+            cs.p_lens,
+            scene.camera.frame.n,
+            Rgb::splat(scene.camera.lens_area()),
+            1.0 / scene.camera.lens_area(),
+        );
         return (c != Rgb::ZERO).then_some(Connection {
             c,
             sampled: Some(lens),

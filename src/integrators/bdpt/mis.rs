@@ -52,7 +52,15 @@ pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32
 /// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]` (their last vertices
 /// being the ones joined). For s = 1 and t = 1 the resampled endpoint has already replaced `light[0]` /
 /// `cam[0]` in the slices passed here.
-pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usize, heuristic: MisHeuristic, scratch: &mut MisScratch) -> f32 {
+pub fn weight(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    heuristic: MisHeuristic,
+    scratch: &mut MisScratch,
+) -> f32 {
     let k = s + t - 1;
     if k == 0 {
         return 1.0;
@@ -88,7 +96,9 @@ pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usiz
         // p_C(a): a generated from b
         e[s - 1].p_camera = match &b.kind {
             VertexKind::Camera => b.convert_density(scene.camera.pdf_we(b.p, -w_ab).1, a),
-            VertexKind::Surface { bsdf, .. } => b.convert_density(bsdf.pdf(b.wo, -w_ab, TransportMode::Radiance).0, a),
+            VertexKind::Surface { bsdf, .. } => {
+                b.convert_density(bsdf.pdf(b.wo, -w_ab, TransportMode::Radiance).0, a)
+            }
             VertexKind::Light { .. } => 0.0,
         };
         // p_C(a.prev): generated from a, reached from b
@@ -101,7 +111,8 @@ pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usiz
         // p_L(b): b generated from a
         if s >= 2 {
             if let VertexKind::Surface { bsdf, .. } = &a.kind {
-                e[s].p_light = a.convert_density(bsdf.pdf(a.wo, w_ab, TransportMode::Importance).0, b);
+                e[s].p_light =
+                    a.convert_density(bsdf.pdf(a.wo, w_ab, TransportMode::Importance).0, b);
             }
         }
         // p_L(b.prev): generated from b, reached from a
@@ -142,9 +153,14 @@ pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usiz
     let mut sum = 1.0f64;
     // toward more light vertices: q_{i+1} / q_i = p_L(z_i) / p_C(z_i)
     let mut r = 1.0f64;
+    #[allow(clippy::needless_range_loop)]
     for i in s..k {
         let den = e[i].p_camera as f64;
-        r = if den > 0.0 { r * e[i].p_light as f64 / den } else { 0.0 };
+        r = if den > 0.0 {
+            r * e[i].p_light as f64 / den
+        } else {
+            0.0
+        };
         if valid(i + 1) {
             sum += heuristic.ratio_term(r * adjust(i + 1) / own);
         }
@@ -153,7 +169,11 @@ pub fn weight(scene: &Scene, light: &[Vertex], cam: &[Vertex], s: usize, t: usiz
     let mut r = 1.0f64;
     for i in (1..=s).rev() {
         let den = e[i - 1].p_light as f64;
-        r = if den > 0.0 { r * e[i - 1].p_camera as f64 / den } else { 0.0 };
+        r = if den > 0.0 {
+            r * e[i - 1].p_camera as f64 / den
+        } else {
+            0.0
+        };
         if valid(i - 1) {
             sum += heuristic.ratio_term(r * adjust(i - 1) / own);
         }

@@ -44,7 +44,14 @@ impl BdptBuffers {
 
 /// The MIS weight of (s, t) with the resampled endpoint (if any) substituted for cam[0] (t = 1: the lens
 /// point) or light[0] (s = 1, t ≥ 2: the next-event light point).
-pub fn weight_with_endpoint(scene: &Scene, settings: &IntegratorSettings, buf: &mut BdptBuffers, s: usize, t: usize, sampled: Option<&Vertex>) -> f32 {
+pub fn weight_with_endpoint(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    buf: &mut BdptBuffers,
+    s: usize,
+    t: usize,
+    sampled: Option<&Vertex>,
+) -> f32 {
     let BdptBuffers { cam, light, mis } = buf;
     match sampled {
         Some(v) if t == 1 => {
@@ -71,13 +78,36 @@ pub fn weight_with_endpoint(scene: &Scene, settings: &IntegratorSettings, buf: &
 }
 
 /// One BDPT sample of pixel (px, py): returns the camera-side estimate; t = 1 contributions are splatted.
-pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sampler: &mut Sampler, light_sampler: &mut Sampler, ts: &mut ThreadState) -> Rgb {
+pub fn sample(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    px: u32,
+    py: u32,
+    sampler: &mut Sampler,
+    light_sampler: &mut Sampler,
+    ts: &mut ThreadState,
+) -> Rgb {
     let raster = Vec2::new(px as f32, py as f32) + sampler.next_2d();
     let pixel = (py * scene.camera.width + px) as usize;
     let max_depth = settings.max_depth;
     let mut buf = std::mem::take(&mut ts.bdpt);
-    subpath::camera_subpath(scene, raster, max_depth + 1, settings.rr_depth, sampler, &mut buf.cam, ts);
-    subpath::light_subpath(scene, max_depth, settings.rr_depth, light_sampler, &mut buf.light, ts);
+    subpath::camera_subpath(
+        scene,
+        raster,
+        max_depth + 1,
+        settings.rr_depth,
+        sampler,
+        &mut buf.cam,
+        ts,
+    );
+    subpath::light_subpath(
+        scene,
+        max_depth,
+        settings.rr_depth,
+        light_sampler,
+        &mut buf.light,
+        ts,
+    );
     ts.light_paths += 1;
     let record = ts.aux.enabled();
     let mut l = Rgb::ZERO;
@@ -87,7 +117,9 @@ pub fn sample(scene: &Scene, settings: &IntegratorSettings, px: u32, py: u32, sa
             if k < 1 || k > max_depth as usize {
                 continue;
             }
-            let Some(conn) = connect::connect(scene, &buf.light, &buf.cam, s, t, sampler, &mut ts.rays) else {
+            let Some(conn) =
+                connect::connect(scene, &buf.light, &buf.cam, s, t, sampler, &mut ts.rays)
+            else {
                 continue;
             };
             let w = weight_with_endpoint(scene, settings, &mut buf, s, t, conn.sampled.as_ref());

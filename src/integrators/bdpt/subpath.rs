@@ -97,12 +97,30 @@ pub fn camera_subpath(
     }
     // W_e cos / (p_pos p_dir) = 1 for this camera's own sampling
     path.push(Vertex::camera(ray.o, cam.frame.n, Rgb::ONE, pdf_pos));
-    random_walk(scene, ray, Rgb::ONE, pdf_dir, max_vertices.saturating_sub(1), rr_depth, TransportMode::Radiance, sampler, path, ts);
+    random_walk(
+        scene,
+        ray,
+        Rgb::ONE,
+        pdf_dir,
+        max_vertices.saturating_sub(1),
+        rr_depth,
+        TransportMode::Radiance,
+        sampler,
+        path,
+        ts,
+    );
 }
 
 /// Light subpath x0 x1 …: a light picked by power, x0 by its position density, the first direction by its
 /// emission density; at most `max_vertices` vertices.
-pub fn light_subpath(scene: &Scene, max_vertices: u32, rr_depth: u32, sampler: &mut Sampler, path: &mut Vec<Vertex>, ts: &mut ThreadState) {
+pub fn light_subpath(
+    scene: &Scene,
+    max_vertices: u32,
+    rr_depth: u32,
+    sampler: &mut Sampler,
+    path: &mut Vec<Vertex>,
+    ts: &mut ThreadState,
+) {
     path.clear();
     if max_vertices == 0 {
         return;
@@ -131,5 +149,16 @@ pub fn light_subpath(scene: &Scene, max_vertices: u32, rr_depth: u32, sampler: &
         crate::math::offset_ray_origin(le.p, if le.dir.dot(le.n) >= 0.0 { le.n } else { -le.n })
     };
     let ray = Ray::new(o, le.dir, f32::INFINITY);
-    random_walk(scene, ray, beta, le.pdf_dir, max_vertices - 1, rr_depth, TransportMode::Importance, sampler, path, ts);
+    random_walk(
+        scene,
+        ray,
+        beta,
+        le.pdf_dir,
+        max_vertices - 1,
+        rr_depth,
+        TransportMode::Importance,
+        sampler,
+        path,
+        ts,
+    );
 }

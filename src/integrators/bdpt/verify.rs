@@ -36,7 +36,9 @@ fn recompute(scene: &Scene, path: &mut [Vertex], mode: TransportMode) {
     let n = path.len();
     for m in 2..n {
         let (prev, cur) = (path[m - 1], path[m]);
-        let VertexKind::Surface { bsdf, .. } = &prev.kind else { continue };
+        let VertexKind::Surface { bsdf, .. } = &prev.kind else {
+            continue;
+        };
         let w = (cur.p - prev.p).normalize();
         path[m].pdf_fwd = if prev.delta {
             DELTA_DENSITY
@@ -46,7 +48,9 @@ fn recompute(scene: &Scene, path: &mut [Vertex], mode: TransportMode) {
     }
     for m in 0..n.saturating_sub(2) {
         let (mid, next) = (path[m + 1], path[m + 2]);
-        let VertexKind::Surface { bsdf, .. } = &mid.kind else { continue };
+        let VertexKind::Surface { bsdf, .. } = &mid.kind else {
+            continue;
+        };
         let w_next = (next.p - mid.p).normalize();
         path[m].pdf_rev = if mid.delta {
             DELTA_DENSITY
@@ -59,7 +63,9 @@ fn recompute(scene: &Scene, path: &mut [Vertex], mode: TransportMode) {
         let w = (first.p - e.p).normalize();
         path[1].pdf_fwd = match &e.kind {
             VertexKind::Camera => e.convert_density(scene.camera.pdf_we(e.p, w).1, &first),
-            VertexKind::Light { light } => e.convert_density(scene.lights[*light as usize].pdf_le(e.ng, w).1, &first),
+            VertexKind::Light { light } => {
+                e.convert_density(scene.lights[*light as usize].pdf_le(e.ng, w).1, &first)
+            }
             VertexKind::Surface { .. } => first.pdf_fwd,
         };
     }
@@ -71,12 +77,20 @@ pub fn split(scene: &Scene, z: &[Vertex], s: usize) -> Option<(Vec<Vertex>, Vec<
     let k = z.len() - 1;
     let mut light: Vec<Vertex> = Vec::with_capacity(s);
     for i in 0..s {
-        let v = if i == 0 { as_light_endpoint(&z[0])? } else { reoriented(scene, &z[i], &z[i - 1]) };
+        let v = if i == 0 {
+            as_light_endpoint(&z[0])?
+        } else {
+            reoriented(scene, &z[i], &z[i - 1])
+        };
         light.push(v);
     }
     let mut cam: Vec<Vertex> = Vec::with_capacity(k + 1 - s);
     for i in (s..=k).rev() {
-        let v = if i == k { z[k] } else { reoriented(scene, &z[i], &z[i + 1]) };
+        let v = if i == k {
+            z[k]
+        } else {
+            reoriented(scene, &z[i], &z[i + 1])
+        };
         cam.push(v);
     }
     recompute(scene, &mut light, TransportMode::Importance);
@@ -100,7 +114,15 @@ pub fn all_weights(scene: &Scene, z: &[Vertex], heuristic: MisHeuristic) -> Vec<
                 return None;
             }
             let (light, cam) = split(scene, z, s)?;
-            Some(mis::weight(scene, &light, &cam, s, t, heuristic, &mut scratch))
+            Some(mis::weight(
+                scene,
+                &light,
+                &cam,
+                s,
+                t,
+                heuristic,
+                &mut scratch,
+            ))
         })
         .collect()
 }

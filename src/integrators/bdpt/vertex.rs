@@ -21,7 +21,10 @@ pub enum VertexKind {
     /// A point on a light (area or point), index into `scene.lights`.
     Light { light: u32 },
     /// A scattering point; `light` if the surface also emits.
-    Surface { si: SurfaceInteraction, bsdf: SurfaceBsdf },
+    Surface {
+        si: SurfaceInteraction,
+        bsdf: SurfaceBsdf,
+    },
 }
 
 #[derive(Clone, Copy, Debug)]

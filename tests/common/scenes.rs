@@ -1,0 +1,192 @@
+//! Tiny scenes for tests, built in code.
+use glam::Vec3;
+use veach::camera::Camera;
+use veach::geometry::{Mesh, Sphere};
+use veach::light::AreaEmission;
+use veach::material::Material;
+use veach::scene::{Scene, SceneBuilder};
+
+pub fn emission(r: f32) -> Option<AreaEmission> {
+    Some(AreaEmission {
+        radiance: Vec3::splat(r),
+        two_sided: false,
+    })
+}
+
+/// White furnace: a pinhole camera at the centre of a closed analytic sphere (normals inward) of albedo `rho`
+/// that emits `le` everywhere inward. Every pixel sees L = le · Σ_{k<D} ρ^k (→ le / (1 − ρ)).
+pub fn furnace(rho: f32, le: f32, res: u32) -> Scene {
+    let mut b = SceneBuilder::new();
+    let m = b.material(Material::diffuse("grey", Vec3::splat(rho)));
+    b.sphere(
+        "enclosure",
+        Sphere {
+            center: Vec3::new(0.3, -0.2, 0.1),
+            radius: 2.0,
+            flip: true,
+        },
+        m,
+        emission(le),
+    );
+    b.camera(
+        Camera::new(
+            Vec3::ZERO,
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::Y,
+            60.0,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b.build().unwrap()
+}
+
+/// The same furnace made of a triangle mesh (smooth normals), to exercise mesh lights and shading normals.
+pub fn furnace_mesh(rho: f32, le: f32, res: u32) -> Scene {
+    let mut b = SceneBuilder::new();
+    let m = b.material(Material::diffuse("grey", Vec3::splat(rho)));
+    let mut mesh = Mesh::uv_sphere(Vec3::new(0.3, -0.2, 0.1), 2.0, 24, 48);
+    // inward-facing: reverse winding and normals
+    for t in &mut mesh.indices {
+        t.swap(1, 2);
+    }
+    for n in mesh.normals.as_mut().unwrap() {
+        *n = -*n;
+    }
+    b.mesh("enclosure", mesh, m, emission(le));
+    b.camera(
+        Camera::new(
+            Vec3::ZERO,
+            Vec3::new(0.0, 0.0, -1.0),
+            Vec3::Y,
+            60.0,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b.build().unwrap()
+}
+
+/// A diffuse plane z = 0 of albedo `rho` (a large quad) under a point light of intensity `intensity` at
+/// height `h`, seen by a camera looking straight down from height `cam_h`.
+pub fn point_over_plane(rho: f32, intensity: f32, h: f32, cam_h: f32, res: u32, fov: f32) -> Scene {
+    let mut b = SceneBuilder::new();
+    let m = b.material(Material::diffuse("plane", Vec3::splat(rho)));
+    b.mesh(
+        "plane",
+        Mesh::quad(
+            Vec3::new(-50.0, -50.0, 0.0),
+            Vec3::new(100.0, 0.0, 0.0),
+            Vec3::new(0.0, 100.0, 0.0),
+        ),
+        m,
+        None,
+    );
+    b.point_light(Vec3::new(0.0, 0.0, h), Vec3::splat(intensity));
+    b.camera(
+        Camera::new(
+            Vec3::new(0.0, 0.0, cam_h),
+            Vec3::ZERO,
+            Vec3::Y,
+            fov,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b.build().unwrap()
+}
+
+/// A small diffuse Cornell box [-1, 1]³ (open toward +z) with a square ceiling light, two boxes, a pinhole
+/// camera in front. `smooth_sphere` adds a coarse sphere mesh with interpolated normals; `point` adds a
+/// point light.
+pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
+    let mut b = SceneBuilder::new();
+    let white = b.material(Material::diffuse("white", Vec3::splat(0.7)));
+    let red = b.material(Material::diffuse("red", Vec3::new(0.65, 0.1, 0.08)));
+    let green = b.material(Material::diffuse("green", Vec3::new(0.12, 0.55, 0.1)));
+    let q = |c: [f32; 3], u: [f32; 3], v: [f32; 3]| {
+        Mesh::quad(Vec3::from(c), Vec3::from(u), Vec3::from(v))
+    };
+    // normals point into the box
+    b.mesh(
+        "floor",
+        q([-1.0, -1.0, 1.0], [2.0, 0.0, 0.0], [0.0, 0.0, -2.0]),
+        white,
+        None,
+    );
+    b.mesh(
+        "ceiling",
+        q([-1.0, 1.0, -1.0], [2.0, 0.0, 0.0], [0.0, 0.0, 2.0]),
+        white,
+        None,
+    );
+    b.mesh(
+        "back",
+        q([-1.0, -1.0, -1.0], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0]),
+        white,
+        None,
+    );
+    b.mesh(
+        "left",
+        q([-1.0, -1.0, 1.0], [0.0, 0.0, -2.0], [0.0, 2.0, 0.0]),
+        red,
+        None,
+    );
+    b.mesh(
+        "right",
+        q([1.0, -1.0, -1.0], [0.0, 0.0, 2.0], [0.0, 2.0, 0.0]),
+        green,
+        None,
+    );
+    let mut cube = Mesh::cube();
+    cube.transform(
+        &veach::math::Transform::new(
+            glam::Mat4::from_translation(Vec3::new(0.35, -0.7, 0.2))
+                * glam::Mat4::from_rotation_y(0.3)
+                * glam::Mat4::from_scale(Vec3::splat(0.3)),
+        )
+        .unwrap(),
+    );
+    b.mesh("short box", cube, white, None);
+    if smooth_sphere {
+        b.mesh(
+            "smooth sphere",
+            Mesh::uv_sphere(Vec3::new(-0.4, -0.55, -0.3), 0.45, 6, 10),
+            white,
+            None,
+        );
+    }
+    // light facing down, slightly below the ceiling
+    b.mesh(
+        "light",
+        q([-0.3, 0.99, -0.3], [0.0, 0.0, 0.6], [0.6, 0.0, 0.0]),
+        white,
+        emission(8.0),
+    );
+    if point {
+        b.point_light(Vec3::new(0.5, 0.6, 0.4), Vec3::splat(1.5));
+    }
+    b.camera(
+        Camera::new(
+            Vec3::new(0.0, 0.0, 3.6),
+            Vec3::ZERO,
+            Vec3::Y,
+            40.0,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b.build().unwrap()
+}
