@@ -50,6 +50,19 @@ impl ChiSquare {
     /// claimed solid-angle density. Samples are deterministic (a fixed PCG stream).
     pub fn run(
         &self,
+        sample: impl FnMut(f32, Vec2) -> Option<Vec3>,
+        pdf: impl Fn(Vec3) -> f64,
+    ) -> ChiResult {
+        self.run_with_subdivision(8, sample, pdf)
+    }
+
+    /// [`ChiSquare::run`] with the pdf integrated over each cell on a `sub` × `sub` midpoint grid. The default
+    /// of 8 is exact enough where the pdf is smooth and its support follows the grid (a hemisphere, a cone
+    /// about ±z whose cos θ_max is a cell edge); a support with an arbitrary boundary (a triangle, a disk seen
+    /// off axis) needs a finer grid, or the quadrature error of the boundary cells alone fails the test.
+    pub fn run_with_subdivision(
+        &self,
+        sub: usize,
         mut sample: impl FnMut(f32, Vec2) -> Option<Vec3>,
         pdf: impl Fn(Vec3) -> f64,
     ) -> ChiResult {
@@ -72,7 +85,6 @@ impl ChiSquare {
         }
         // expected counts: integrate the pdf over each cell (midpoint rule on a sub-grid, in cos θ and φ,
         // where dω = d(cos θ) dφ)
-        let sub = 8usize;
         let mut expected = vec![0.0f64; rc * rp];
         let mut total = 0.0f64;
         let dc = 2.0 / (rc * sub) as f64;
@@ -214,4 +226,75 @@ pub fn gamma_q(a: f64, x: f64) -> f64 {
         }
         (-x + a * x.ln() - ln_gamma(a)).exp() * h
     }
+}
+
+/// Two-sided p-value of Student's t statistic with `dof` degrees of freedom: P(|T| ≥ |t|) =
+/// I_{ν/(ν+t²)}(ν/2, 1/2). For a mean of n independent blocks compared with its expectation, t = (mean −
+/// expected) / stderr has n − 1 degrees of freedom, which is what makes a per-pixel test from a few blocks exact.
+pub fn student_t_two_sided(t: f64, dof: f64) -> f64 {
+    if !t.is_finite() {
+        return 0.0;
+    }
+    incomplete_beta(dof / (dof + t * t), 0.5 * dof, 0.5)
+}
+
+/// Regularized incomplete beta function I_x(a, b) (Numerical Recipes §6.4, continued fraction).
+pub fn incomplete_beta(x: f64, a: f64, b: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let front =
+        (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln()).exp();
+    // the continued fraction converges fast for x < (a + 1) / (a + b + 2); use the symmetry otherwise
+    if x < (a + 1.0) / (a + b + 2.0) {
+        front * beta_cf(x, a, b) / a
+    } else {
+        1.0 - front * beta_cf(1.0 - x, b, a) / b
+    }
+}
+
+fn beta_cf(x: f64, a: f64, b: f64) -> f64 {
+    let tiny = 1e-300;
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 - qab * x / qap;
+    if d.abs() < tiny {
+        d = tiny;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    for m in 1..10_000 {
+        let m = m as f64;
+        let m2 = 2.0 * m;
+        let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+        d = 1.0 + aa * d;
+        if d.abs() < tiny {
+            d = tiny;
+        }
+        c = 1.0 + aa / c;
+        if c.abs() < tiny {
+            c = tiny;
+        }
+        d = 1.0 / d;
+        h *= d * c;
+        let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        d = 1.0 + aa * d;
+        if d.abs() < tiny {
+            d = tiny;
+        }
+        c = 1.0 + aa / c;
+        if c.abs() < tiny {
+            c = tiny;
+        }
+        d = 1.0 / d;
+        let del = d * c;
+        h *= del;
+        if (del - 1.0).abs() < 1e-15 {
+            break;
+        }
+    }
+    h
 }

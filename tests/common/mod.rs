@@ -80,3 +80,50 @@ pub fn assert_agree(a: &MeanStderr, b: &MeanStderr, k: f64, what: &str) {
         (a.mean - b.mean).abs() / s
     );
 }
+
+/// Checks region estimates (e.g. from [`block_means`]) against their expected values: each with a two-sided
+/// Student t-test on its n − 1 degrees of freedom, at an overall significance of 1% over all regions (Šidák
+/// correction, as for the chi-square tests), and each standard error at most `max_rel_stderr` of its expected
+/// value, so that the test could see a bias of a few times that size. Panics naming the worst region.
+pub fn assert_regions_match(est: &[MeanStderr], expected: &[f64], max_rel_stderr: f64, what: &str) {
+    assert_eq!(
+        est.len(),
+        expected.len(),
+        "{what}: one expected value per region"
+    );
+    assert!(!est.is_empty(), "{what}: no regions");
+    let alpha = chi2::significance(est.len());
+    let mut worst: Option<(usize, f64)> = None;
+    for (i, (e, &x)) in est.iter().zip(expected).enumerate() {
+        assert!(
+            e.n >= 2,
+            "{what}: region {i} has {} block(s); need at least 2",
+            e.n
+        );
+        assert!(
+            e.stderr <= max_rel_stderr * x.abs(),
+            "{what}: region {i}: standard error {:.3e} exceeds {max_rel_stderr} of the expected {x:.6}: too few \
+             samples for a meaningful test",
+            e.stderr
+        );
+        let diff = e.mean - x;
+        let p = if diff == 0.0 {
+            1.0
+        } else {
+            chi2::student_t_two_sided(diff / e.stderr, (e.n - 1) as f64)
+        };
+        if worst.is_none_or(|(_, wp)| p < wp) {
+            worst = Some((i, p));
+        }
+    }
+    let (i, p) = worst.unwrap();
+    let e = &est[i];
+    assert!(
+        p >= alpha,
+        "{what}: region {i}: {:.6} ± {:.6} vs expected {:.6} ({:.2} σ, p = {p:.2e} < {alpha:.2e})",
+        e.mean,
+        e.stderr,
+        expected[i],
+        (e.mean - expected[i]) / e.stderr
+    );
+}
