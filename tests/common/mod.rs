@@ -62,6 +62,48 @@ pub fn block_means(
     per_region.iter().map(|v| MeanStderr::of(v)).collect()
 }
 
+/// Renders `blocks` independent images with the seeds [`block_means`] uses (base seed + 7919 b) and returns
+/// each as per-pixel (R+G+B)/3 values, row-major: for statistics that one partition of the pixels into regions
+/// does not give, e.g. every pixel and the whole image from the same renders.
+pub fn block_images(scene: &Scene, base: &RenderSettings, blocks: usize) -> Vec<Vec<f64>> {
+    (0..blocks)
+        .map(|b| {
+            let mut s = base.clone();
+            s.seed = base.seed.wrapping_add(b as u64 * 7919);
+            render(scene, &s)
+                .expect("render")
+                .film
+                .image()
+                .iter()
+                .map(|p| ((p.x + p.y + p.z) / 3.0) as f64)
+                .collect()
+        })
+        .collect()
+}
+
+/// Per-pixel block statistics of [`block_images`]: one estimate per pixel over the blocks.
+pub fn pixel_stats(images: &[Vec<f64>]) -> Vec<MeanStderr> {
+    (0..images[0].len())
+        .map(|i| MeanStderr::of(&images.iter().map(|img| img[i]).collect::<Vec<_>>()))
+        .collect()
+}
+
+/// The image mean over the pixels selected by `keep(pixel index)`, as a block estimate over the images.
+pub fn region_stats(images: &[Vec<f64>], keep: impl Fn(usize) -> bool) -> MeanStderr {
+    let means: Vec<f64> = images
+        .iter()
+        .map(|img| {
+            let (s, n) = img
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| keep(*i))
+                .fold((0.0, 0usize), |(s, n), (_, v)| (s + v, n + 1));
+            s / n.max(1) as f64
+        })
+        .collect();
+    MeanStderr::of(&means)
+}
+
 /// Per-channel mean over a whole image.
 pub fn image_mean(img: &[Vec3]) -> Vec3 {
     img.iter().copied().sum::<Vec3>() / img.len() as f32
@@ -84,8 +126,16 @@ pub fn assert_agree(a: &MeanStderr, b: &MeanStderr, k: f64, what: &str) {
 /// Checks region estimates (e.g. from [`block_means`]) against their expected values: each with a two-sided
 /// Student t-test on its n − 1 degrees of freedom, at an overall significance of 1% over all regions (Šidák
 /// correction, as for the chi-square tests), and each standard error at most `max_rel_stderr` of its expected
-/// value, so that the test could see a bias of a few times that size. Panics naming the worst region.
-pub fn assert_regions_match(est: &[MeanStderr], expected: &[f64], max_rel_stderr: f64, what: &str) {
+/// value, so that the test could see a bias of a few times that size. A deviation within `rel_rounding` of the
+/// expected value is floating-point accumulation, not evidence of bias (it matters for estimators of nearly
+/// zero variance, whose standard error is itself at rounding level). Panics naming the worst region.
+pub fn assert_regions_match(
+    est: &[MeanStderr],
+    expected: &[f64],
+    max_rel_stderr: f64,
+    rel_rounding: f64,
+    what: &str,
+) {
     assert_eq!(
         est.len(),
         expected.len(),
@@ -107,7 +157,7 @@ pub fn assert_regions_match(est: &[MeanStderr], expected: &[f64], max_rel_stderr
             e.stderr
         );
         let diff = e.mean - x;
-        let p = if diff == 0.0 {
+        let p = if diff.abs() <= rel_rounding * x.abs() {
             1.0
         } else {
             chi2::student_t_two_sided(diff / e.stderr, (e.n - 1) as f64)
