@@ -39,6 +39,14 @@ pub struct Accel {
 /// Below this many spheres a linear loop beats a tree.
 const SPHERE_BVH_THRESHOLD: usize = 8;
 
+/// obvhs's compressed-wide-BVH node test clamps a ray's entry distance to an absolute 1e-4 (`EPSILON` in
+/// `cwbvh/node.rs`; `ray.tmin` is ignored), so it skips every node a ray leaves within 1e-4 of its origin and
+/// loses the hits there, whatever the scale of the scene. The triangle BVH is therefore built and traversed
+/// in coordinates scaled by 2²⁰, where that clamp is 1e-10 of scene units. Scaling by a power of two is
+/// exact, and the node tests are scale invariant, so traversal is otherwise unchanged: the callbacks
+/// intersect the unscaled triangles and convert t exactly, so every t matches `intersect_triangle` bit for bit.
+const CWBVH_SCALE: f32 = 1_048_576.0;
+
 impl Accel {
     pub fn new(meshes: &[Mesh], spheres: &[Sphere]) -> Self {
         let mut tris = Vec::new();
@@ -58,9 +66,9 @@ impl Accel {
                 });
                 tri_ref.push((mi as u32, ti as u32));
                 bvh_tris.push(Triangle {
-                    v0: a.into(),
-                    v1: b.into(),
-                    v2: c.into(),
+                    v0: (a * CWBVH_SCALE).into(),
+                    v1: (b * CWBVH_SCALE).into(),
+                    v2: (c * CWBVH_SCALE).into(),
                 });
             }
         }
@@ -129,28 +137,29 @@ impl Accel {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(bvh) = &self.bvh {
-            let bray = BvhRay::new(ray.o.into(), ray.d.into(), 0.0, t_max);
+            let k = CWBVH_SCALE;
+            let bray = BvhRay::new((ray.o * k).into(), ray.d.into(), 0.0, t_max * k);
             let mut hit = RayHit::none();
             let tris = &self.tris;
             let mut bb = (0.0f32, 0.0f32);
             let mut slot = u32::MAX;
             bvh.ray_traverse(bray, &mut hit, |r, id| {
-                match intersect_triangle(&tris[id], ray.o, ray.d, r.tmax) {
+                match intersect_triangle(&tris[id], ray.o, ray.d, r.tmax / k) {
                     Some((t, b1, b2)) => {
                         bb = (b1, b2);
                         slot = id as u32;
-                        t
+                        t * k
                     }
                     None => f32::INFINITY,
                 }
             });
-            if slot != u32::MAX && hit.t < t_max {
+            if slot != u32::MAX && hit.t / k < t_max {
                 // `bb` belongs to the last accepted hit, which is the closest: the closure only accepts t < tmax.
                 let (mesh, tri) = self.tri_ref[hit.primitive_id as usize];
                 debug_assert_eq!(hit.primitive_id, slot);
-                t_max = hit.t;
+                t_max = hit.t / k;
                 best = Some(Hit {
-                    t: hit.t,
+                    t: t_max,
                     prim: PrimitiveRef::Triangle { mesh, tri },
                     b1: bb.0,
                     b2: bb.1,
@@ -215,10 +224,12 @@ impl Accel {
             }
         }
         if let Some(bvh) = &self.bvh {
-            let bray = BvhRay::new(ray.o.into(), ray.d.into(), 0.0, ray.t_max);
+            let k = CWBVH_SCALE;
+            let bray = BvhRay::new((ray.o * k).into(), ray.d.into(), 0.0, ray.t_max * k);
             let tris = &self.tris;
             return !bvh.ray_traverse_miss(bray, |r, id| {
-                intersect_triangle(&tris[id], ray.o, ray.d, r.tmax).map_or(f32::INFINITY, |h| h.0)
+                intersect_triangle(&tris[id], ray.o, ray.d, r.tmax / k)
+                    .map_or(f32::INFINITY, |h| h.0 * k)
             });
         }
         false
