@@ -47,6 +47,15 @@ const SPHERE_BVH_THRESHOLD: usize = 8;
 /// intersect the unscaled triangles and convert t exactly, so every t matches `intersect_triangle` bit for bit.
 const CWBVH_SCALE: f32 = 1_048_576.0;
 
+/// The direction handed to the CWBVH traversal, with negative zeros made positive: obvhs picks each axis's
+/// near box plane by `d < 0` (false for −0) but inverts the component with `signum` (−1 for −0), so a ray
+/// with a −0 component, e.g. `-Vec3::Z`, found every box behind it and hit nothing. Adding +0 maps −0 to +0
+/// and leaves every other value unchanged.
+#[inline]
+fn cwbvh_dir(d: Vec3) -> Vec3 {
+    d + Vec3::ZERO
+}
+
 impl Accel {
     pub fn new(meshes: &[Mesh], spheres: &[Sphere]) -> Self {
         let mut tris = Vec::new();
@@ -138,7 +147,7 @@ impl Accel {
         let mut t_max = ray.t_max;
         if let Some(bvh) = &self.bvh {
             let k = CWBVH_SCALE;
-            let bray = BvhRay::new((ray.o * k).into(), ray.d.into(), 0.0, t_max * k);
+            let bray = BvhRay::new((ray.o * k).into(), cwbvh_dir(ray.d).into(), 0.0, t_max * k);
             let mut hit = RayHit::none();
             let tris = &self.tris;
             let mut bb = (0.0f32, 0.0f32);
@@ -225,7 +234,12 @@ impl Accel {
         }
         if let Some(bvh) = &self.bvh {
             let k = CWBVH_SCALE;
-            let bray = BvhRay::new((ray.o * k).into(), ray.d.into(), 0.0, ray.t_max * k);
+            let bray = BvhRay::new(
+                (ray.o * k).into(),
+                cwbvh_dir(ray.d).into(),
+                0.0,
+                ray.t_max * k,
+            );
             let tris = &self.tris;
             return !bvh.ray_traverse_miss(bray, |r, id| {
                 intersect_triangle(&tris[id], ray.o, ray.d, r.tmax / k)
