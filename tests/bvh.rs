@@ -1,0 +1,455 @@
+//! The acceleration structure against brute force: `Accel::closest_hit` and `Accel::any_hit` must give what
+//! testing every primitive gives, with the same intersection routines (`intersect_triangle`,
+//! `Sphere::intersect`), for random rays (uniform, aimed at primitives from outside and inside, axis-aligned
+//! and nearly so, spawned off surfaces, with finite t_max below, at and beyond the closest hit) on random
+//! triangle soups, meshes, spheres (below and above the 8 spheres where a BVH replaces the linear loop) and
+//! mixtures, near and far from the origin; and on surfaces closer together than obvhs's traversal epsilon,
+//! and for directions with negative zeros (two bugs these tests found). The distance must be bitwise equal
+//! (the routines are the same), the primitive one of those at that distance.
+
+use glam::{Mat4, Vec2, Vec3};
+use veach::geometry::{intersect_triangle, Accel, Hit, Mesh, PrimitiveRef, Sphere, TriangleData};
+use veach::math::{offset_ray_origin, Ray, Transform};
+use veach::sampling::Sampler;
+
+struct Scene {
+    meshes: Vec<Mesh>,
+    spheres: Vec<Sphere>,
+}
+
+/// One primitive hit by a ray: t, the primitive, barycentrics (b1, b2) for triangles, and whether the ray
+/// lies in a face plane of the primitive's bounding box with a zero direction component along that axis.
+/// obvhs replaces the infinite inverse of a zero component by 2²³, which turns "in the face plane" into
+/// "leaves the box at t = 0", so it may skip such a primitive; at the same time Möller–Trumbore decides by
+/// rounding whether a ray along a shared edge hits one triangle, the other, or both. On the coarse float grid
+/// far from the origin an axis-aligned ray meets a coordinate of a mesh edge often enough to matter (edges of
+/// rings of a UV sphere have one coordinate constant); in rendering it has probability zero.
+#[derive(Clone, Copy, Debug)]
+struct BruteHit {
+    t: f32,
+    prim: PrimitiveRef,
+    b1: f32,
+    b2: f32,
+    in_face_plane: bool,
+}
+
+fn in_face_plane(ray: &Ray, lo: Vec3, hi: Vec3) -> bool {
+    (0..3).any(|a| ray.d[a] == 0.0 && (ray.o[a] == lo[a] || ray.o[a] == hi[a]))
+}
+
+/// Every primitive hit on (0, t_max).
+fn brute_hits(s: &Scene, ray: &Ray) -> Vec<BruteHit> {
+    let mut hits = Vec::new();
+    for (mi, m) in s.meshes.iter().enumerate() {
+        for ti in 0..m.indices.len() {
+            let [a, b, c] = m.triangle(ti);
+            let tri = TriangleData {
+                v0: a,
+                e1: b - a,
+                e2: c - a,
+            };
+            if let Some((t, b1, b2)) = intersect_triangle(&tri, ray.o, ray.d, ray.t_max) {
+                hits.push(BruteHit {
+                    t,
+                    prim: PrimitiveRef::Triangle {
+                        mesh: mi as u32,
+                        tri: ti as u32,
+                    },
+                    b1,
+                    b2,
+                    in_face_plane: in_face_plane(ray, a.min(b).min(c), a.max(b).max(c)),
+                });
+            }
+        }
+    }
+    for (i, sp) in s.spheres.iter().enumerate() {
+        if let Some(t) = sp.intersect(ray.o, ray.d, ray.t_max) {
+            let r = Vec3::splat(sp.radius);
+            hits.push(BruteHit {
+                t,
+                prim: PrimitiveRef::Sphere(i as u32),
+                b1: 0.0,
+                b2: 0.0,
+                in_face_plane: in_face_plane(ray, sp.center - r, sp.center + r),
+            });
+        }
+    }
+    hits
+}
+
+fn closest(hits: &[BruteHit]) -> Option<f32> {
+    hits.iter().map(|h| h.t).min_by(|a, b| a.total_cmp(b))
+}
+
+/// Compares the accelerated queries with brute force for one ray; returns whether it hit. closest_hit must
+/// return a primitive that brute force hits at exactly that t, with no closer hit (ties on exactly equal t
+/// may name any primitive there); only hits in a face plane of their box (see [`BruteHit`]) may be skipped.
+fn check_ray(s: &Scene, accel: &Accel, ray: &Ray, what: &str) -> bool {
+    let hits = brute_hits(s, ray);
+    let firm: Vec<BruteHit> = hits.iter().copied().filter(|h| !h.in_face_plane).collect();
+    let list = || {
+        hits.iter()
+            .map(|x| (x.t, x.prim, x.in_face_plane))
+            .collect::<Vec<_>>()
+    };
+    let got: Option<Hit> = accel.closest_hit(ray);
+    match got {
+        None => assert!(
+            firm.is_empty(),
+            "{what}: ray {ray:?}: closest_hit None, brute force {:?} (hits {:?})",
+            closest(&firm),
+            list()
+        ),
+        Some(h) => {
+            let same = hits
+                .iter()
+                .find(|x| x.prim == h.prim && x.t.to_bits() == h.t.to_bits())
+                .unwrap_or_else(|| {
+                    panic!(
+                        "{what}: ray {ray:?}: closest_hit {:?} at t = {}, which brute force does not hit                          there (hits {:?})",
+                        h.prim,
+                        h.t,
+                        list()
+                    )
+                });
+            if let Some(t) = closest(&firm) {
+                assert!(
+                    h.t <= t,
+                    "{what}: ray {ray:?}: closest_hit at t = {} ({:?}), brute force at t = {t} (hits {:?})",
+                    h.t,
+                    h.prim,
+                    list()
+                );
+            }
+            assert!(
+                same.b1 == h.b1 && same.b2 == h.b2,
+                "{what}: barycentrics ({}, {}) vs ({}, {})",
+                h.b1,
+                h.b2,
+                same.b1,
+                same.b2
+            );
+        }
+    }
+    let any = accel.any_hit(ray);
+    assert!(
+        (any || firm.is_empty()) && (!any || !hits.is_empty()),
+        "{what}: ray {ray:?}: any_hit {any} but brute force has hits {:?}",
+        list()
+    );
+    !hits.is_empty()
+}
+
+fn rand_in(r: &mut Sampler, lo: Vec3, hi: Vec3) -> Vec3 {
+    lo + (hi - lo) * Vec3::new(r.next_1d(), r.next_1d(), r.next_1d())
+}
+
+fn rand_dir(r: &mut Sampler) -> Vec3 {
+    veach::sampling::warp::square_to_uniform_sphere(r.next_2d())
+}
+
+/// A random point on a random primitive, with the primitive's geometric normal there. Points on triangles
+/// keep every barycentric coordinate above 1%: a ray through an edge or a vertex exactly lies in the faces of
+/// the bounding boxes there, where obvhs's slab test (unpadded boxes) decides by rounding whether a triangle
+/// is tested, so the BVH and brute force may then name neighbours a few ulps apart, or the BVH none at a
+/// silhouette vertex: a measure-zero set that this test leaves out.
+fn rand_target(s: &Scene, r: &mut Sampler) -> (Vec3, Vec3) {
+    let ntri: usize = s.meshes.iter().map(|m| m.indices.len()).sum();
+    let total = ntri + s.spheres.len();
+    let mut k = ((r.next_1d() * total as f32) as usize).min(total - 1);
+    if k >= ntri {
+        let sp = &s.spheres[k - ntri];
+        let n = rand_dir(r);
+        return (sp.center + sp.radius * n, n);
+    }
+    for m in &s.meshes {
+        if k < m.indices.len() {
+            let v = m.triangle(k);
+            let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+            let b = veach::sampling::warp::square_to_uniform_triangle(r.next_2d()) * 0.97
+                + Vec2::splat(0.01);
+            return ((1.0 - b.x - b.y) * v[0] + b.x * v[1] + b.y * v[2], n);
+        }
+        k -= m.indices.len();
+    }
+    unreachable!()
+}
+
+const AXES: [Vec3; 6] = [
+    Vec3::X,
+    Vec3::NEG_X,
+    Vec3::Y,
+    Vec3::NEG_Y,
+    Vec3::Z,
+    Vec3::NEG_Z,
+];
+
+/// Tests `n` rays of each kind on a scene; asserts a good share of them hit, so the test means something.
+fn check_scene(s: &Scene, n: usize, seed: u64, what: &str) {
+    let accel = Accel::new(&s.meshes, &s.spheres);
+    let ntri: usize = s.meshes.iter().map(|m| m.indices.len()).sum();
+    assert_eq!(accel.triangle_count(), ntri);
+    let b = accel.bounds();
+    let (c, rad) = b.bounding_sphere();
+    let pad = Vec3::splat(0.25 * rad);
+    let mut r = Sampler::new(seed, 0, 0, 0);
+    let mut hits = [0usize; 5];
+    for i in 0..n {
+        // 1: uniform origins in and around the bounds, uniform directions
+        let o = rand_in(&mut r, b.min - pad, b.max + pad);
+        let ray = Ray::new(o, rand_dir(&mut r), f32::INFINITY);
+        hits[0] += check_ray(s, &accel, &ray, &format!("{what}, uniform ray {i}")) as usize;
+        // 2: aimed at a point of a primitive, from outside or inside
+        let (target, _) = rand_target(s, &mut r);
+        let o = if i % 2 == 0 {
+            c + 1.5 * rad * rand_dir(&mut r)
+        } else {
+            rand_in(&mut r, b.min, b.max)
+        };
+        let d = (target - o).normalize_or_zero();
+        if d != Vec3::ZERO {
+            let ray = Ray::new(o, d, f32::INFINITY);
+            hits[1] += check_ray(s, &accel, &ray, &format!("{what}, aimed ray {i}")) as usize;
+            // 3: the same ray with finite t_max: below, at, and beyond the closest hit, and random
+            let t_hit = closest(&brute_hits(s, &ray));
+            let t_max = match (t_hit, i % 4) {
+                (Some(t), 0) => t,
+                (Some(t), 1) => t * 0.999,
+                (Some(t), 2) => t * 1.001 + 1e-3,
+                _ => (target - o).length() * (0.5 + r.next_1d()),
+            };
+            let ray = Ray::new(o, d, t_max);
+            hits[2] += check_ray(s, &accel, &ray, &format!("{what}, bounded ray {i}")) as usize;
+        }
+        // 4: axis-aligned directions (zero components: obvhs replaces their inverse by 2²³) and nearly
+        // axis-aligned ones (components below 1.2e-7, which obvhs also replaces by ±1.2e-7)
+        let (target, _) = rand_target(s, &mut r);
+        let d = if i % 2 == 0 {
+            AXES[(i / 2) % 6]
+        } else {
+            let tiny = 1e-9 * (1.0 + 50.0 * r.next_1d());
+            let e = AXES[(i / 2) % 6];
+            (e + Vec3::new(e.y.abs(), e.z.abs(), e.x.abs()) * tiny
+                - Vec3::new(e.z.abs(), e.x.abs(), e.y.abs()) * (0.7 * tiny))
+                .normalize()
+        };
+        let ray = Ray::new(target - d * (2.0 * rad), d, f32::INFINITY);
+        hits[3] += check_ray(s, &accel, &ray, &format!("{what}, axis ray {i}")) as usize;
+        // 5: from a point on a surface, offset off it as the renderer spawns secondary rays (a ray from the
+        // point itself may "hit" its own surface at t ~ 1e-8, by rounding alone, and whether a box test
+        // agrees with such a hit is rounding too)
+        let (p, n) = rand_target(s, &mut r);
+        let d = rand_dir(&mut r);
+        let o = offset_ray_origin(p, if d.dot(n) >= 0.0 { n } else { -n });
+        let ray = Ray::new(o, d, f32::INFINITY);
+        hits[4] += check_ray(s, &accel, &ray, &format!("{what}, surface ray {i}")) as usize;
+    }
+    // aimed and axis rays should mostly hit; if not, the generator is broken and the test says little
+    assert!(
+        hits[1] > n / 2 && hits[3] > n / 2,
+        "{what}: too few hits {hits:?} of {n}"
+    );
+}
+
+/// `n` random triangles in a cube of half-size `extent` around `offset`, of sizes from 0.3 extent down to
+/// `decades` decades below, log-uniform; every 7th a sliver.
+fn random_soup(r: &mut Sampler, n: usize, extent: f32, decades: f32, offset: Vec3) -> Mesh {
+    let mut m = Mesh::default();
+    for i in 0..n {
+        let c = offset + rand_in(r, Vec3::splat(-extent), Vec3::splat(extent));
+        let size = extent * 0.3 * 10f32.powf(-decades * r.next_1d());
+        let a = c + size * rand_dir(r);
+        let b = c + size * rand_dir(r);
+        let cc = if i % 7 == 0 {
+            a + (b - a) * 0.5 + size * 1e-3 * rand_dir(r) // nearly degenerate
+        } else {
+            c + size * rand_dir(r)
+        };
+        let base = m.positions.len() as u32;
+        m.positions.extend([a, b, cc]);
+        m.indices.push([base, base + 1, base + 2]);
+    }
+    m
+}
+
+fn random_spheres(r: &mut Sampler, n: usize, extent: f32, offset: Vec3) -> Vec<Sphere> {
+    (0..n)
+        .map(|i| Sphere {
+            center: offset + rand_in(r, Vec3::splat(-extent), Vec3::splat(extent)),
+            radius: extent * 0.2 * 10f32.powf(-2.0 * r.next_1d()),
+            flip: i % 3 == 0,
+        })
+        .collect()
+}
+
+fn random_meshes(r: &mut Sampler, offset: Vec3) -> Vec<Mesh> {
+    let mut out = Vec::new();
+    for k in 0..4 {
+        let c = offset + rand_in(r, Vec3::splat(-4.0), Vec3::splat(4.0));
+        out.push(Mesh::uv_sphere(
+            c,
+            0.5 + 2.0 * r.next_1d(),
+            6 + 8 * k,
+            12 + 16 * k,
+        ));
+        let mut cube = Mesh::cube();
+        let xf = Mat4::from_translation(offset + rand_in(r, Vec3::splat(-4.0), Vec3::splat(4.0)))
+            * Mat4::from_axis_angle(rand_dir(r), 3.0 * r.next_1d())
+            * Mat4::from_scale(Vec3::new(0.3, 1.0, 2.0) * (0.2 + r.next_1d()));
+        cube.transform(&Transform::new(xf).unwrap());
+        out.push(cube);
+        let corner = offset + rand_in(r, Vec3::splat(-4.0), Vec3::splat(4.0));
+        out.push(Mesh::quad(corner, 3.0 * rand_dir(r), 2.0 * rand_dir(r)));
+    }
+    out
+}
+
+#[test]
+fn triangle_soup_matches_brute_force() {
+    let mut r = Sampler::new(1, 0, 0, 0);
+    let s = Scene {
+        meshes: vec![random_soup(&mut r, 2000, 10.0, 3.0, Vec3::ZERO)],
+        spheres: vec![],
+    };
+    check_scene(&s, 1500, 2, "soup");
+}
+
+#[test]
+fn meshes_match_brute_force() {
+    let mut r = Sampler::new(3, 0, 0, 0);
+    let s = Scene {
+        meshes: random_meshes(&mut r, Vec3::ZERO),
+        spheres: vec![],
+    };
+    check_scene(&s, 2000, 4, "meshes");
+}
+
+#[test]
+fn spheres_match_brute_force_with_and_without_their_bvh() {
+    // 3 and 7 spheres: the linear loop; 8 (the threshold) and 40: the sphere BVH
+    for (k, n) in [3usize, 7, 8, 40].into_iter().enumerate() {
+        let mut r = Sampler::new(5, k as u64, 0, 0);
+        let s = Scene {
+            meshes: vec![],
+            spheres: random_spheres(&mut r, n, 5.0, Vec3::ZERO),
+        };
+        check_scene(&s, 2000, 6 + k as u64, &format!("{n} spheres"));
+    }
+}
+
+#[test]
+fn mixed_scenes_match_brute_force() {
+    for (k, n_spheres) in [4usize, 16].into_iter().enumerate() {
+        let mut r = Sampler::new(7, k as u64, 0, 0);
+        let mut meshes = random_meshes(&mut r, Vec3::ZERO);
+        meshes.push(random_soup(&mut r, 500, 5.0, 3.0, Vec3::ZERO));
+        let s = Scene {
+            meshes,
+            spheres: random_spheres(&mut r, n_spheres, 5.0, Vec3::ZERO),
+        };
+        check_scene(
+            &s,
+            1500,
+            8 + k as u64,
+            &format!("mixed, {n_spheres} spheres"),
+        );
+    }
+}
+
+#[test]
+fn scenes_far_from_the_origin_match_brute_force() {
+    // coordinates around 3e4: a float's spacing there is 0.002-0.004, so box tests and intersections round
+    // coarsely; triangles stay above 0.6 (a few hundred ulps), or the points "inside" them that the rays aim
+    // at would round onto their edges
+    let offset = Vec3::new(3.0e4, -2.0e4, 1.5e4);
+    for (k, n_spheres) in [5usize, 12].into_iter().enumerate() {
+        let mut r = Sampler::new(9, k as u64, 0, 0);
+        let mut meshes = random_meshes(&mut r, offset);
+        meshes.push(random_soup(&mut r, 500, 5.0, 0.4, offset));
+        let s = Scene {
+            meshes,
+            spheres: random_spheres(&mut r, n_spheres, 5.0, offset),
+        };
+        check_scene(
+            &s,
+            1500,
+            10 + k as u64,
+            &format!("far, {n_spheres} spheres"),
+        );
+    }
+}
+
+#[test]
+fn surfaces_closer_than_obvhs_epsilon_are_found() {
+    // Two parallel plates 5e-5 apart (a thin slab, or a millimetre-scale scene): rays between them must see
+    // both. obvhs's CWBVH node test clamps the entry distance to 1e-4 and used to skip both plates.
+    let plate = |z: f32| {
+        Mesh::quad(
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 2.0, 0.0),
+        )
+    };
+    let s = Scene {
+        meshes: vec![plate(0.0), plate(5e-5)],
+        spheres: vec![],
+    };
+    let accel = Accel::new(&s.meshes, &s.spheres);
+    let mut r = Sampler::new(20, 0, 0, 0);
+    for i in 0..2000 {
+        let o = Vec3::new(
+            1.8 * r.next_1d() - 0.9,
+            1.8 * r.next_1d() - 0.9,
+            5e-5 * (0.05 + 0.9 * r.next_1d()),
+        );
+        let d = rand_dir(&mut r);
+        let ray = Ray::new(o, d, f32::INFINITY);
+        let hit = check_ray(&s, &accel, &ray, &format!("thin slab, ray {i}"));
+        assert!(
+            hit || d.z.abs() < 1e-3,
+            "thin slab ray {i} {ray:?} missed both plates"
+        );
+    }
+    // the same geometry scaled to millimetres: a 2 mm cube seen from inside
+    let mut cube = Mesh::cube();
+    cube.transform(&Transform::new(Mat4::from_scale(Vec3::splat(1e-3))).unwrap());
+    let s = Scene {
+        meshes: vec![cube],
+        spheres: vec![],
+    };
+    let accel = Accel::new(&s.meshes, &s.spheres);
+    for i in 0..2000 {
+        let o = rand_in(&mut r, Vec3::splat(-9e-4), Vec3::splat(9e-4));
+        let ray = Ray::new(o, rand_dir(&mut r), f32::INFINITY);
+        assert!(
+            check_ray(&s, &accel, &ray, &format!("millimetre cube, ray {i}")),
+            "a ray from inside a closed cube must hit it"
+        );
+    }
+}
+
+#[test]
+fn directions_with_negative_zero_components_are_traced() {
+    // -Vec3::Z is (-0, -0, -1): obvhs picks the near box planes by `d < 0` (false for -0) but inverts
+    // with signum (-1 for -0), which used to make every box look missed
+    let s = Scene {
+        meshes: vec![Mesh::quad(
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 2.0, 0.0),
+        )],
+        spheres: vec![],
+    };
+    let accel = Accel::new(&s.meshes, &s.spheres);
+    for d in [
+        -Vec3::Z,
+        Vec3::new(-0.0, 0.6, -0.8),
+        Vec3::new(0.6, -0.0, -0.8),
+    ] {
+        let ray = Ray::new(Vec3::new(0.1, 0.2, 1.0), d, f32::INFINITY);
+        assert!(
+            check_ray(&s, &accel, &ray, &format!("direction {d}")),
+            "the ray along {d} must hit the plate"
+        );
+    }
+}
