@@ -333,7 +333,12 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     let f = match parsed {
         Ok(f) => f,
         Err(e) => {
+            // serde_path_to_error writes `?` for a place it cannot name (inside an object before its next
+            // key, where a syntax error or the end of the text stops the parser): drop it, so the message says
+            // `materials.white` rather than `materials.white.?`
             let p = e.path().to_string();
+            let p = p.trim_end_matches(".?");
+            let p = if p == "?" { "" } else { p }.to_string();
             let inner = e.into_inner();
             let msg = inner.to_string();
             // serde_json appends " at line L column C"; keep the message clean and put the place in front
