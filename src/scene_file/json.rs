@@ -346,11 +346,23 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 Some(i) => msg[..i].to_string(),
                 None => msg,
             };
+            let path = if p == "." { String::new() } else { p };
+            let mut line = Some(inner.line()).filter(|&l| l > 0);
+            let mut column = Some(inner.column()).filter(|_| inner.line() > 0);
+            // serde reports a data error where its reader stopped: for a value inside a shape, light or
+            // material (internally tagged enums, read whole before their variant is decoded) that is past
+            // the end of the object, often on the next line. The text is valid JSON here, so the value the
+            // path names can be found exactly.
+            if inner.is_data() {
+                if let Some((l, c)) = locate(text, &path) {
+                    (line, column) = (Some(l), Some(c));
+                }
+            }
             return Err(SceneError {
                 file: file.to_path_buf(),
-                path: if p == "." { String::new() } else { p },
-                line: Some(inner.line()).filter(|&l| l > 0),
-                column: Some(inner.column()).filter(|_| inner.line() > 0),
+                path,
+                line,
+                column,
                 message: msg,
             });
         }
