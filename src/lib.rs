@@ -16,3 +16,4 @@ pub mod sampling;
 pub mod scene;
 pub mod scene_file;
 pub mod stats;
+pub mod texture;

@@ -1,33 +1,43 @@
 //! Materials: the parameters a scene file names, turned into a [`Bsdf`] at each surface point.
-use crate::bsdf::{Bsdf, Diffuse};
+use crate::bsdf::{
+    fresnel, Bsdf, Conductor, ConductorFresnel, Dielectric, Diffuse, Ggx, Plastic, RoughConductor,
+    RoughDielectric, ThinDielectric,
+};
 use crate::geometry::SurfaceInteraction;
 use crate::math::Rgb;
+pub use crate::texture::Texture;
 
-/// A spatially varying RGB parameter.
-#[derive(Clone, Debug)]
-pub enum Texture {
-    Constant(Rgb),
-}
-
-impl Texture {
-    #[inline]
-    pub fn eval(&self, _si: &SurfaceInteraction) -> Rgb {
-        match self {
-            Texture::Constant(c) => *c,
-        }
-    }
-
-    /// The largest value it can take (for validation and energy checks).
-    pub fn max_value(&self) -> Rgb {
-        match self {
-            Texture::Constant(c) => *c,
-        }
-    }
-}
+/// GGX roughness (α along the shading frame's s and t axes); `None` for a smooth surface.
+pub type Roughness = Option<(f32, f32)>;
 
 #[derive(Clone, Debug)]
 pub enum MaterialKind {
-    Diffuse { albedo: Texture },
+    Diffuse {
+        albedo: Texture,
+    },
+    /// Smooth (or, with roughness, rough) dielectric interface; `eta` = η_inside / η_outside.
+    Dielectric {
+        eta: f32,
+        roughness: Roughness,
+        reflectance: Rgb,
+        transmittance: Rgb,
+    },
+    ThinDielectric {
+        eta: f32,
+        reflectance: Rgb,
+        transmittance: Rgb,
+    },
+    Conductor {
+        fresnel: ConductorFresnel,
+        roughness: Roughness,
+        reflectance: Rgb,
+    },
+    Plastic {
+        diffuse: Texture,
+        specular: Rgb,
+        eta: f32,
+        fdr_int: f32,
+    },
 }
 
 #[derive(Clone, Debug)]
@@ -35,6 +45,7 @@ pub struct Material {
     pub name: String,
     pub kind: MaterialKind,
     /// Scatter the same way from both sides of the surface (the shading frame follows the viewer).
+    /// Never set for transmissive materials, which need to know inside from outside.
     pub two_sided: bool,
 }
 
@@ -49,11 +60,124 @@ impl Material {
         }
     }
 
+    pub fn dielectric(name: &str, eta: f32, roughness: Roughness) -> Self {
+        Material {
+            name: name.to_string(),
+            kind: MaterialKind::Dielectric {
+                eta,
+                roughness,
+                reflectance: Rgb::ONE,
+                transmittance: Rgb::ONE,
+            },
+            two_sided: false,
+        }
+    }
+
+    pub fn thin_dielectric(name: &str, eta: f32) -> Self {
+        Material {
+            name: name.to_string(),
+            kind: MaterialKind::ThinDielectric {
+                eta,
+                reflectance: Rgb::ONE,
+                transmittance: Rgb::ONE,
+            },
+            two_sided: false,
+        }
+    }
+
+    /// A perfect mirror tinted by `reflectance`.
+    pub fn mirror(name: &str, reflectance: Rgb) -> Self {
+        Self::conductor(name, ConductorFresnel::None, None, reflectance)
+    }
+
+    pub fn conductor(
+        name: &str,
+        fresnel: ConductorFresnel,
+        roughness: Roughness,
+        reflectance: Rgb,
+    ) -> Self {
+        Material {
+            name: name.to_string(),
+            kind: MaterialKind::Conductor {
+                fresnel,
+                roughness,
+                reflectance,
+            },
+            two_sided: true,
+        }
+    }
+
+    pub fn plastic(name: &str, diffuse: Rgb, eta: f32) -> Self {
+        Material {
+            name: name.to_string(),
+            kind: MaterialKind::Plastic {
+                diffuse: Texture::Constant(diffuse),
+                specular: Rgb::ONE,
+                eta,
+                fdr_int: fresnel::diffuse_reflectance(1.0 / eta),
+            },
+            two_sided: true,
+        }
+    }
+
     #[inline]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Bsdf {
         match &self.kind {
             MaterialKind::Diffuse { albedo } => Bsdf::Diffuse(Diffuse {
-                albedo: albedo.eval(si),
+                albedo: albedo.eval(si.uv),
+            }),
+            MaterialKind::Dielectric {
+                eta,
+                roughness,
+                reflectance,
+                transmittance,
+            } => match roughness {
+                None => Bsdf::Dielectric(Dielectric {
+                    eta: *eta,
+                    reflectance: *reflectance,
+                    transmittance: *transmittance,
+                }),
+                Some((ax, ay)) => Bsdf::RoughDielectric(RoughDielectric {
+                    ggx: Ggx::new(*ax, *ay),
+                    eta: *eta,
+                    reflectance: *reflectance,
+                    transmittance: *transmittance,
+                }),
+            },
+            MaterialKind::ThinDielectric {
+                eta,
+                reflectance,
+                transmittance,
+            } => Bsdf::ThinDielectric(ThinDielectric {
+                eta: *eta,
+                reflectance: *reflectance,
+                transmittance: *transmittance,
+            }),
+            MaterialKind::Conductor {
+                fresnel,
+                roughness,
+                reflectance,
+            } => match roughness {
+                None => Bsdf::Conductor(Conductor {
+                    fresnel: *fresnel,
+                    reflectance: *reflectance,
+                }),
+                Some((ax, ay)) => Bsdf::RoughConductor(RoughConductor {
+                    ggx: Ggx::new(*ax, *ay),
+                    fresnel: *fresnel,
+                    reflectance: *reflectance,
+                }),
+            },
+            MaterialKind::Plastic {
+                diffuse,
+                specular,
+                eta,
+                fdr_int,
+            } => Bsdf::Plastic(Plastic {
+                diffuse: diffuse.eval(si.uv),
+                specular: *specular,
+                eta: *eta,
+                fdr_int: *fdr_int,
             }),
         }
     }

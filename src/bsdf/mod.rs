@@ -11,9 +11,20 @@
 //! - `sample` returns `f`, the pdf, and whether the sampled lobe is a Dirac delta; for a delta lobe `pdf` is the
 //!   discrete probability of choosing it and `f` is scaled so that `f · |cos θ_i| / pdf` is the sample weight.
 
+mod conductor;
+mod dielectric;
 mod diffuse;
+pub mod fresnel;
+pub mod microfacet;
+mod plastic;
+mod rough_dielectric;
 
+pub use conductor::{Conductor, ConductorFresnel, RoughConductor};
+pub use dielectric::{Dielectric, ThinDielectric};
 pub use diffuse::Diffuse;
+pub use microfacet::Ggx;
+pub use plastic::Plastic;
+pub use rough_dielectric::RoughDielectric;
 
 use crate::math::{Frame, Rgb};
 use glam::{Vec2, Vec3};
@@ -39,20 +50,37 @@ pub struct BsdfSample {
 #[derive(Clone, Copy, Debug)]
 pub enum Bsdf {
     Diffuse(Diffuse),
+    Dielectric(Dielectric),
+    ThinDielectric(ThinDielectric),
+    Conductor(Conductor),
+    RoughConductor(RoughConductor),
+    RoughDielectric(RoughDielectric),
+    Plastic(Plastic),
 }
 
 impl Bsdf {
+    /// f_s(wo, wi) of the non-delta lobes (delta lobes evaluate to zero for any pair of directions).
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi, mode),
+            Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_) => Rgb::ZERO,
+            Bsdf::RoughConductor(b) => b.eval(wo, wi, mode),
+            Bsdf::RoughDielectric(b) => b.eval(wo, wi, mode),
+            Bsdf::Plastic(b) => b.eval(wo, wi, mode),
         }
     }
 
+    /// Solid-angle density of sampling `wi` through the non-delta lobes (including the probability of
+    /// choosing them).
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
         match self {
             Bsdf::Diffuse(b) => b.pdf(wo, wi, mode),
+            Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_) => 0.0,
+            Bsdf::RoughConductor(b) => b.pdf(wo, wi, mode),
+            Bsdf::RoughDielectric(b) => b.pdf(wo, wi, mode),
+            Bsdf::Plastic(b) => b.pdf(wo, wi, mode),
         }
     }
 
@@ -66,6 +94,12 @@ impl Bsdf {
     ) -> Option<BsdfSample> {
         match self {
             Bsdf::Diffuse(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::Dielectric(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::ThinDielectric(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::Conductor(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::RoughConductor(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::RoughDielectric(b) => b.sample(wo, u_lobe, u, mode),
+            Bsdf::Plastic(b) => b.sample(wo, u_lobe, u, mode),
         }
     }
 
@@ -73,9 +107,19 @@ impl Bsdf {
     /// connected to, and its densities do not enter MIS sums.
     #[inline]
     pub fn is_delta(&self) -> bool {
-        match self {
-            Bsdf::Diffuse(_) => false,
-        }
+        matches!(
+            self,
+            Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_)
+        )
+    }
+
+    /// True if the BSDF can transmit (light passes to the other side of the surface).
+    #[inline]
+    pub fn transmits(&self) -> bool {
+        matches!(
+            self,
+            Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::RoughDielectric(_)
+        )
     }
 }
 

@@ -129,20 +129,35 @@ impl Scene {
                     // a zero or back-facing interpolated normal falls back to the geometric one
                     ns = if n.dot(ng) > 0.0 { n } else { ng };
                 }
-                let uv = match &m.uvs {
+                let (uv, dpdu) = match &m.uvs {
                     Some(uv) => {
-                        b0 * uv[idx[0] as usize]
-                            + b1 * uv[idx[1] as usize]
-                            + b2 * uv[idx[2] as usize]
+                        let (t0, t1, t2) = (
+                            uv[idx[0] as usize],
+                            uv[idx[1] as usize],
+                            uv[idx[2] as usize],
+                        );
+                        // ∂p/∂u from the triangle's uv parameterization (pbrt-v4 §6.5.3), for anisotropy
+                        let (d02, d12) = (t0 - t2, t1 - t2);
+                        let det = d02.x * d12.y - d02.y * d12.x;
+                        let dpdu = if det.abs() > 1e-12 {
+                            (d12.y * (a - c) - d02.y * (b - c)) / det
+                        } else {
+                            Vec3::ZERO
+                        };
+                        (b0 * t0 + b1 * t1 + b2 * t2, dpdu)
                     }
-                    None => Vec2::new(b1, b2),
+                    None => (Vec2::new(b1, b2), Vec3::ZERO),
                 };
                 let shape_id = self.mesh_shape[mesh as usize];
                 let shape = &self.shapes[shape_id as usize];
                 SurfaceInteraction {
                     p,
                     ng,
-                    shading: Frame::from_normal(ns),
+                    shading: if dpdu == Vec3::ZERO {
+                        Frame::from_normal(ns)
+                    } else {
+                        Frame::from_normal_tangent(ns, dpdu)
+                    },
                     uv,
                     shape: shape_id,
                     light: shape.emission.map(|_| shape.first_light + tri),

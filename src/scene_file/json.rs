@@ -3,16 +3,19 @@
 //! references (material names, files) are checked after parsing, with the same precision.
 use super::locate::locate;
 use super::{obj, SceneError, Warnings};
+use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
 use crate::geometry::{Mesh, Sphere};
 use crate::light::AreaEmission;
-use crate::material::Material;
+use crate::material::{Material, MaterialKind, Roughness, Texture};
 use crate::math::Transform;
 use crate::scene::{RenderDefaults, Scene, SceneBuilder};
+use crate::texture::Image;
 use glam::{Mat4, Vec3};
 use serde::{Deserialize, Deserializer};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A finite number (JSON has no NaN, but 1e39 overflows f32 and 1e999 overflows f64).
 #[derive(Clone, Copy, Debug)]
@@ -101,10 +104,87 @@ struct RenderDef {
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 enum MaterialDef {
     Diffuse {
-        albedo: V3,
+        albedo: ColorOrTexture,
         #[serde(default = "yes")]
         two_sided: bool,
     },
+    Dielectric {
+        #[serde(default = "glass_ior")]
+        ior: Num,
+        #[serde(default)]
+        alpha: Option<Num>,
+        #[serde(default)]
+        alpha_u: Option<Num>,
+        #[serde(default)]
+        alpha_v: Option<Num>,
+        #[serde(default)]
+        reflectance: Option<V3>,
+        #[serde(default)]
+        transmittance: Option<V3>,
+    },
+    ThinDielectric {
+        #[serde(default = "glass_ior")]
+        ior: Num,
+        #[serde(default)]
+        reflectance: Option<V3>,
+        #[serde(default)]
+        transmittance: Option<V3>,
+    },
+    Conductor {
+        /// a named metal: Au, Ag, Cu, Al, Cr; or "none" for a perfect mirror
+        #[serde(default)]
+        material: Option<String>,
+        #[serde(default)]
+        eta: Option<V3>,
+        #[serde(default)]
+        k: Option<V3>,
+        #[serde(default)]
+        reflectance: Option<V3>,
+        #[serde(default)]
+        alpha: Option<Num>,
+        #[serde(default)]
+        alpha_u: Option<Num>,
+        #[serde(default)]
+        alpha_v: Option<Num>,
+        #[serde(default = "yes")]
+        two_sided: bool,
+    },
+    Plastic {
+        diffuse: ColorOrTexture,
+        #[serde(default = "plastic_ior")]
+        ior: Num,
+        #[serde(default)]
+        specular: Option<V3>,
+        #[serde(default = "yes")]
+        two_sided: bool,
+    },
+}
+
+/// An RGB triple, or an image texture looked up by the surface's (u, v).
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ColorOrTexture {
+    Color(V3),
+    Texture(TextureDef),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TextureDef {
+    /// PNG (sRGB unless `linear`) or EXR (linear)
+    texture: String,
+    #[serde(default)]
+    scale: Option<V3>,
+    #[serde(default)]
+    linear: bool,
+}
+
+fn glass_ior() -> Num {
+    Num(1.5)
+}
+
+fn plastic_ior() -> Num {
+    Num(1.49)
 }
 
 fn yes() -> bool {
@@ -435,20 +515,7 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     // materials
     for (name, m) in &f.materials {
         let path = format!("materials.{name}");
-        let mat = match m {
-            MaterialDef::Diffuse { albedo, two_sided } => {
-                let a = v3(albedo);
-                if a.min_element() < 0.0 || a.max_element() > 1.0 {
-                    return Err(ctx.err(
-                        &format!("{path}.albedo"),
-                        "albedo components must lie in [0, 1]",
-                    ));
-                }
-                let mut mm = Material::diffuse(name, a);
-                mm.two_sided = *two_sided;
-                mm
-            }
-        };
+        let mat = material(name, m, &ctx, &path, &base)?;
         b.material(mat);
     }
 
@@ -596,4 +663,199 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         ));
     }
     Ok((scene, warnings))
+}
+
+fn unit_color(c: &Option<V3>, default: Vec3, ctx: &Ctx, path: &str) -> Result<Vec3, SceneError> {
+    match c {
+        None => Ok(default),
+        Some(v) => {
+            let v = v3(v);
+            if v.min_element() < 0.0 || v.max_element() > 1.0 {
+                Err(ctx.err(path, "components must lie in [0, 1]"))
+            } else {
+                Ok(v)
+            }
+        }
+    }
+}
+
+fn texture(t: &ColorOrTexture, ctx: &Ctx, path: &str, base: &Path) -> Result<Texture, SceneError> {
+    match t {
+        ColorOrTexture::Color(c) => Ok(Texture::Constant(unit_color(
+            &Some(*c),
+            Vec3::ONE,
+            ctx,
+            path,
+        )?)),
+        ColorOrTexture::Texture(def) => {
+            let full = base.join(&def.texture);
+            let tpath = format!("{path}.texture");
+            let image = Image::load(&full, def.linear)
+                .map_err(|m| ctx.err(&tpath, format!("{}: {m}", full.display())))?;
+            let scale = unit_color(&def.scale, Vec3::ONE, ctx, &format!("{path}.scale"))?;
+            let bad = image
+                .pixels
+                .iter()
+                .any(|p| p.min_element() < 0.0 || (*p * scale).max_element() > 1.0 + 1e-4);
+            if bad {
+                let msg = format!(
+                    "{}: texel values must lie in [0, 1] for a reflectance",
+                    full.display()
+                );
+                return Err(ctx.err(&tpath, msg));
+            }
+            Ok(Texture::Image {
+                image: Arc::new(image),
+                scale,
+            })
+        }
+    }
+}
+
+fn roughness(
+    alpha: &Option<Num>,
+    au: &Option<Num>,
+    av: &Option<Num>,
+    ctx: &Ctx,
+    path: &str,
+) -> Result<Roughness, SceneError> {
+    let (x, y) = match (alpha, au, av) {
+        (None, None, None) => return Ok(None),
+        (Some(a), None, None) => (a.0, a.0),
+        (None, Some(u), Some(v)) => (u.0, v.0),
+        _ => return Err(ctx.err(path, "give either alpha, or both alpha_u and alpha_v")),
+    };
+    if !(0.0..=4.0).contains(&x) || !(0.0..=4.0).contains(&y) {
+        return Err(ctx.err(path, "GGX alpha must lie in [0, 4]"));
+    }
+    // below this the microfacet lobe is numerically a delta: use the smooth model
+    Ok(if x.max(y) < Ggx::MIN_ALPHA {
+        None
+    } else {
+        Some((x, y))
+    })
+}
+
+fn ior(i: Num, ctx: &Ctx, path: &str) -> Result<f32, SceneError> {
+    if i.0 <= 0.0 || i.0 == 1.0 {
+        return Err(ctx.err(
+            path,
+            "ior (interior index / exterior index) must be positive and not 1",
+        ));
+    }
+    Ok(i.0)
+}
+
+fn material(
+    name: &str,
+    m: &MaterialDef,
+    ctx: &Ctx,
+    path: &str,
+    base: &Path,
+) -> Result<Material, SceneError> {
+    let sub = |field: &str| format!("{path}.{field}");
+    let (kind, two_sided) = match m {
+        MaterialDef::Diffuse { albedo, two_sided } => (
+            MaterialKind::Diffuse {
+                albedo: texture(albedo, ctx, &sub("albedo"), base)?,
+            },
+            *two_sided,
+        ),
+        MaterialDef::Dielectric {
+            ior: i,
+            alpha,
+            alpha_u,
+            alpha_v,
+            reflectance,
+            transmittance,
+        } => (
+            MaterialKind::Dielectric {
+                eta: ior(*i, ctx, &sub("ior"))?,
+                roughness: roughness(alpha, alpha_u, alpha_v, ctx, path)?,
+                reflectance: unit_color(reflectance, Vec3::ONE, ctx, &sub("reflectance"))?,
+                transmittance: unit_color(transmittance, Vec3::ONE, ctx, &sub("transmittance"))?,
+            },
+            false,
+        ),
+        MaterialDef::ThinDielectric {
+            ior: i,
+            reflectance,
+            transmittance,
+        } => (
+            MaterialKind::ThinDielectric {
+                eta: ior(*i, ctx, &sub("ior"))?,
+                reflectance: unit_color(reflectance, Vec3::ONE, ctx, &sub("reflectance"))?,
+                transmittance: unit_color(transmittance, Vec3::ONE, ctx, &sub("transmittance"))?,
+            },
+            false,
+        ),
+        MaterialDef::Conductor {
+            material,
+            eta,
+            k,
+            reflectance,
+            alpha,
+            alpha_u,
+            alpha_v,
+            two_sided,
+        } => {
+            let fresnel = match (material.as_deref(), eta, k) {
+                (Some("none"), None, None) | (None, None, None) => ConductorFresnel::None,
+                (Some(p), None, None) => {
+                    let (e, kk) = fresnel::conductor_preset(p).ok_or_else(|| {
+                        let known = fresnel::CONDUCTOR_PRESETS.join(", ");
+                        ctx.err(
+                            &sub("material"),
+                            format!("unknown conductor \"{p}\": expected one of {known} or none"),
+                        )
+                    })?;
+                    ConductorFresnel::Complex { eta: e, k: kk }
+                }
+                (None, Some(e), Some(kk)) => {
+                    let (e, kk) = (v3(e), v3(kk));
+                    if e.min_element() <= 0.0 || kk.min_element() < 0.0 {
+                        return Err(
+                            ctx.err(path, "conductor eta must be positive and k non-negative")
+                        );
+                    }
+                    ConductorFresnel::Complex { eta: e, k: kk }
+                }
+                _ => {
+                    let msg =
+                        "give either material, or both eta and k, or neither (a perfect mirror)";
+                    return Err(ctx.err(path, msg));
+                }
+            };
+            (
+                MaterialKind::Conductor {
+                    fresnel,
+                    roughness: roughness(alpha, alpha_u, alpha_v, ctx, path)?,
+                    reflectance: unit_color(reflectance, Vec3::ONE, ctx, &sub("reflectance"))?,
+                },
+                *two_sided,
+            )
+        }
+        MaterialDef::Plastic {
+            diffuse,
+            ior: i,
+            specular,
+            two_sided,
+        } => {
+            let eta = ior(*i, ctx, &sub("ior"))?;
+            (
+                MaterialKind::Plastic {
+                    diffuse: texture(diffuse, ctx, &sub("diffuse"), base)?,
+                    specular: unit_color(specular, Vec3::ONE, ctx, &sub("specular"))?,
+                    eta,
+                    fdr_int: fresnel::diffuse_reflectance(1.0 / eta),
+                },
+                *two_sided,
+            )
+        }
+    };
+    Ok(Material {
+        name: name.to_string(),
+        kind,
+        two_sided,
+    })
 }

@@ -168,7 +168,7 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
     // light facing down, slightly below the ceiling
     b.mesh(
         "light",
-        q([-0.3, 0.99, -0.3], [0.0, 0.0, 0.6], [0.6, 0.0, 0.0]),
+        q([-0.3, 0.99, -0.3], [0.6, 0.0, 0.0], [0.0, 0.0, 0.6]),
         white,
         emission(8.0),
     );

@@ -126,6 +126,11 @@ pub fn weight(
         // s = 0: b = z_0 must lie on an emitter; p_L(z_0) and p_L(z_1) come below
         return 0.0;
     }
+    // the joined vertices scatter toward each other through non-delta lobes, whatever their walks did next
+    if s >= 1 {
+        e[s - 1].delta = false;
+    }
+    e[s].delta = false;
     // --- the light endpoint: emission vs. next-event densities ---
     let (p_l0, p_d0, p_l1) = light_endpoint_densities(scene, z(0), z(1));
     e[0].p_light = p_l0;

@@ -62,6 +62,7 @@ pub fn random_walk(
             path[n - 1].convert_density(bs.pdf_rev, &path[n - 2])
         };
         path[n - 2].pdf_rev = rev;
+        path[n - 1].delta = bs.delta;
         pdf_fwd = bs.pdf;
         fwd_is_delta = bs.delta;
         if bounces >= rr_depth {

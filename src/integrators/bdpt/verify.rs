@@ -7,9 +7,15 @@ use crate::sampling::MisHeuristic;
 use crate::scene::Scene;
 
 /// The joined path z_0 … z_k of strategy (s, t): light prefix then the camera prefix reversed.
+/// The joined vertices scatter toward each other through non-delta lobes, so their `delta` flags (which
+/// describe how their own walks continued) are cleared.
 pub fn joined_path(light: &[Vertex], cam: &[Vertex], s: usize, t: usize) -> Vec<Vertex> {
     let mut z: Vec<Vertex> = light[..s].to_vec();
     z.extend(cam[..t].iter().rev().copied());
+    if s >= 1 {
+        z[s - 1].delta = false;
+    }
+    z[s].delta = false;
     z
 }
 

@@ -39,7 +39,9 @@ pub struct Vertex {
     pub beta: Rgb,
     pub pdf_fwd: f32,
     pub pdf_rev: f32,
-    /// A specular vertex: every lobe a Dirac delta; never connected.
+    /// The walk scattered through a Dirac-delta lobe here (a mirror, smooth glass, or the specular coat of a
+    /// plastic). Set per sample, so a BSDF with both kinds of lobes is delta on some paths and not others;
+    /// strategies connecting at a delta vertex cannot build the path.
     pub delta: bool,
 }
 
@@ -79,7 +81,7 @@ impl Vertex {
             beta,
             pdf_fwd: 0.0,
             pdf_rev: 0.0,
-            delta: bsdf.is_delta(),
+            delta: false,
         }
     }
 
@@ -130,10 +132,14 @@ impl Vertex {
         }
     }
 
-    /// True if this vertex can be joined to another by a connection (not specular).
+    /// True if this vertex can be joined to another by a connection: its BSDF has a non-delta lobe
+    /// (pbrt-v3's `IsConnectible`). Endpoints always can.
     #[inline]
     pub fn is_connectible(&self) -> bool {
-        !self.delta
+        match &self.kind {
+            VertexKind::Surface { bsdf, .. } => !bsdf.is_delta(),
+            _ => true,
+        }
     }
 
     /// The light index if this vertex lies on an emitter.
