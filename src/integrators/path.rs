@@ -6,7 +6,7 @@ use crate::bsdf::TransportMode;
 use crate::math::{Ray, Rgb};
 use crate::sampling::{MisHeuristic, Sampler};
 use crate::scene::Scene;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// One camera sample of pixel (px, py).
 pub fn sample(
@@ -46,6 +46,24 @@ pub fn li(
     for segments in 1..=settings.max_depth {
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
+            // escaped: the environment's radiance, MIS-weighted against next-event estimation
+            if let Some(env) = scene.environment {
+                let le = scene.lights[env as usize].radiance_from(ray.d);
+                if le != Rgb::ZERO {
+                    let w = if prev_delta {
+                        1.0
+                    } else {
+                        let p_light =
+                            direct::pdf_light(scene, env, prev_p, prev_p + ray.d, Vec3::ZERO);
+                        mis.weight2(prev_pdf, p_light)
+                    };
+                    let c = beta * le * w;
+                    l += c;
+                    if record {
+                        ts.aux.record_depth(segments, pixel, c);
+                    }
+                }
+            }
             break;
         };
         let wo = -ray.d;

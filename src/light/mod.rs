@@ -8,14 +8,18 @@
 //!
 //! Delta lights (point) report `delta = true`; their "densities" are never mixed into MIS sums as densities.
 
+mod infinite;
 mod point;
 mod select;
 mod sphere;
+mod spot;
 mod triangle;
 
+pub use infinite::{DirectionalLight, EnvironmentLight, SceneSphere};
 pub use point::PointLight;
 pub use select::LightSampler;
 pub use sphere::SphereLight;
+pub use spot::SpotLight;
 pub use triangle::TriangleLight;
 
 use crate::math::Rgb;
@@ -59,6 +63,9 @@ pub enum Light {
     Triangle(TriangleLight),
     Sphere(SphereLight),
     Point(PointLight),
+    Spot(SpotLight),
+    Directional(DirectionalLight),
+    Environment(EnvironmentLight),
 }
 
 impl Light {
@@ -68,16 +75,21 @@ impl Light {
             Light::Triangle(l) => l.sample_li(p_ref, u),
             Light::Sphere(l) => l.sample_li(p_ref, u),
             Light::Point(l) => l.sample_li(p_ref),
+            Light::Spot(l) => l.sample_li(p_ref),
+            Light::Directional(l) => l.sample_li(p_ref),
+            Light::Environment(l) => l.sample_li(p_ref, u),
         }
     }
 
-    /// Solid-angle density at `p_ref` with which `sample_li` picks the light point `p` (normal `n`).
+    /// Solid-angle density at `p_ref` with which `sample_li` picks the light point `p` (normal `n`); for
+    /// lights at infinity `p` is any point along the direction. Zero for delta lights.
     #[inline]
     pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
         match self {
             Light::Triangle(l) => l.pdf_li(p_ref, p, n),
             Light::Sphere(l) => l.pdf_li(p_ref, p, n),
-            Light::Point(_) => 0.0,
+            Light::Environment(l) => l.pdf_dir((p - p_ref).normalize()),
+            Light::Point(_) | Light::Spot(_) | Light::Directional(_) => 0.0,
         }
     }
 
@@ -87,26 +99,53 @@ impl Light {
             Light::Triangle(l) => l.sample_le(u_pos, u_dir),
             Light::Sphere(l) => l.sample_le(u_pos, u_dir),
             Light::Point(l) => l.sample_le(u_dir),
+            Light::Spot(l) => l.sample_le(u_dir),
+            Light::Directional(l) => l.sample_le(u_pos),
+            Light::Environment(l) => l.sample_le(u_pos, u_dir),
         }
     }
 
-    /// (area density of the position, solid-angle density of the direction) for an emitted ray.
+    /// (area density of the position, solid-angle density of the direction) for an emitted ray leaving a
+    /// point with normal `n` in direction `dir`. For lights at infinity the position density is that of the
+    /// bounding disk and the direction density that of the light's direction.
     #[inline]
     pub fn pdf_le(&self, n: Vec3, dir: Vec3) -> (f32, f32) {
         match self {
             Light::Triangle(l) => l.pdf_le(n, dir),
             Light::Sphere(l) => l.pdf_le(n, dir),
             Light::Point(_) => (1.0, crate::sampling::warp::UNIFORM_SPHERE_PDF),
+            Light::Spot(l) => (1.0, l.pdf_dir(dir)),
+            Light::Directional(l) => (l.sphere.disk_pdf(), 1.0),
+            Light::Environment(l) => (l.sphere.disk_pdf(), l.pdf_dir(-dir)),
         }
     }
 
-    /// Radiance emitted from a surface point with normal `n` toward `w`.
+    /// Radiance emitted from a surface point with normal `n` toward `w` (area lights only).
     #[inline]
     pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
         match self {
             Light::Triangle(l) => l.emission.le(n, w),
             Light::Sphere(l) => l.emission.le(n, w),
-            Light::Point(_) => Rgb::ZERO,
+            _ => Rgb::ZERO,
+        }
+    }
+
+    /// Radiance arriving from direction `w_env` (toward the light) for lights at infinity that rays can hit.
+    #[inline]
+    pub fn radiance_from(&self, w_env: Vec3) -> Rgb {
+        match self {
+            Light::Environment(l) => l.radiance(w_env),
+            _ => Rgb::ZERO,
+        }
+    }
+
+    /// Intensity (W/sr) toward `w` of lights at a point.
+    #[inline]
+    pub fn intensity_toward(&self, w: Vec3) -> Rgb {
+        match self {
+            Light::Point(l) => l.intensity,
+            Light::Spot(l) => l.intensity_toward(w),
+            _ => Rgb::ZERO,
         }
     }
 
@@ -116,13 +155,28 @@ impl Light {
             Light::Triangle(l) => l.power(),
             Light::Sphere(l) => l.power(),
             Light::Point(l) => l.power(),
+            Light::Spot(l) => l.power(),
+            Light::Directional(l) => l.power(),
+            Light::Environment(l) => l.power(),
         }
     }
 
     /// True for lights at a single point (cannot be hit by rays; not connected through area densities).
     #[inline]
     pub fn is_delta_position(&self) -> bool {
-        matches!(self, Light::Point(_))
+        matches!(self, Light::Point(_) | Light::Spot(_))
+    }
+
+    /// True for lights emitting in a single direction (cannot be hit by rays).
+    #[inline]
+    pub fn is_delta_direction(&self) -> bool {
+        matches!(self, Light::Directional(_))
+    }
+
+    /// True for lights at infinity.
+    #[inline]
+    pub fn is_infinite(&self) -> bool {
+        matches!(self, Light::Directional(_) | Light::Environment(_))
     }
 }
 

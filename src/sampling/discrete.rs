@@ -107,3 +107,86 @@ mod tests {
         assert!(Distribution1D::new(&[0.0, 0.0]).sample(0.5).is_none());
     }
 }
+
+/// A piecewise-constant density on [0,1]² over a grid of cells (pbrt-v4's `PiecewiseConstant2D`): a marginal
+/// distribution over rows and a conditional one within each row, sampled continuously within a cell.
+#[derive(Clone, Debug, Default)]
+pub struct Distribution2D {
+    width: usize,
+    height: usize,
+    rows: Vec<Distribution1D>,
+    marginal: Distribution1D,
+}
+
+impl Distribution2D {
+    /// `values[y * width + x]` ≥ 0.
+    pub fn new(values: &[f32], width: usize, height: usize) -> Self {
+        assert_eq!(values.len(), width * height);
+        let rows: Vec<Distribution1D> = (0..height)
+            .map(|y| Distribution1D::new(&values[y * width..(y + 1) * width]))
+            .collect();
+        let marginal =
+            Distribution1D::new(&rows.iter().map(|r| r.total() as f32).collect::<Vec<_>>());
+        Distribution2D {
+            width,
+            height,
+            rows,
+            marginal,
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.marginal.is_empty()
+    }
+
+    /// A point in [0,1]² and its density with respect to area on the unit square.
+    #[inline]
+    pub fn sample(&self, u: glam::Vec2) -> Option<(glam::Vec2, f32)> {
+        let (y, py, ry) = self.marginal.sample(u.y)?;
+        let (x, px, rx) = self.rows[y].sample(u.x)?;
+        let p = glam::Vec2::new(
+            (x as f32 + rx) / self.width as f32,
+            (y as f32 + ry) / self.height as f32,
+        );
+        Some((p, py * px * (self.width * self.height) as f32))
+    }
+
+    /// Density at a point of [0,1]².
+    #[inline]
+    pub fn pdf(&self, p: glam::Vec2) -> f32 {
+        let x = ((p.x * self.width as f32) as usize).min(self.width - 1);
+        let y = ((p.y * self.height as f32) as usize).min(self.height - 1);
+        self.marginal.pmf(y) * self.rows[y].pmf(x) * (self.width * self.height) as f32
+    }
+}
+
+#[cfg(test)]
+mod tests_2d {
+    use super::*;
+
+    #[test]
+    fn samples_follow_the_density_and_pdf_integrates_to_one() {
+        let vals = [1.0, 2.0, 0.0, 4.0, 0.5, 0.5];
+        let d = Distribution2D::new(&vals, 3, 2);
+        let total: f32 = vals.iter().sum();
+        // pdf is value / mean value
+        assert!((d.pdf(glam::Vec2::new(0.1, 0.1)) - 1.0 / (total / 6.0)).abs() < 1e-5);
+        assert_eq!(d.pdf(glam::Vec2::new(0.9, 0.2)), 0.0);
+        let mut counts = [0usize; 6];
+        let mut s = crate::sampling::Sampler::new(0, 0, 0, 0);
+        let n = 120_000;
+        for _ in 0..n {
+            let (p, pdf) = d.sample(s.next_2d()).unwrap();
+            assert!((pdf - d.pdf(p)).abs() < 1e-4 * pdf);
+            let cell = ((p.y * 2.0) as usize).min(1) * 3 + ((p.x * 3.0) as usize).min(2);
+            counts[cell] += 1;
+        }
+        for (c, v) in counts.iter().zip(vals) {
+            let expect = v / total;
+            let got = *c as f32 / n as f32;
+            // binomial standard error
+            let se = (expect * (1.0 - expect) / n as f32).sqrt();
+            assert!((got - expect).abs() <= 4.0 * se + 1e-6, "{got} vs {expect}");
+        }
+    }
+}

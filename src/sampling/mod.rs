@@ -5,7 +5,7 @@ pub mod mis;
 pub mod rng;
 pub mod warp;
 
-pub use discrete::Distribution1D;
+pub use discrete::{Distribution1D, Distribution2D};
 pub use mis::MisHeuristic;
 pub use rng::Sampler;
 

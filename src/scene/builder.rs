@@ -1,10 +1,15 @@
 use super::{RenderDefaults, Scene, Shape, ShapeGeometry};
 use crate::camera::Camera;
 use crate::geometry::{Accel, Mesh, Sphere};
-use crate::light::{AreaEmission, Light, LightSampler, PointLight, SphereLight, TriangleLight};
+use crate::light::{
+    AreaEmission, DirectionalLight, EnvironmentLight, Light, LightSampler, PointLight, SceneSphere,
+    SphereLight, SpotLight, TriangleLight,
+};
 use crate::material::Material;
 use crate::math::Rgb;
+use crate::texture::Image;
 use glam::Vec3;
+use std::sync::Arc;
 
 /// Assembles a [`Scene`] from parts: used by the scene-file loaders and by tests' tiny scene builders.
 pub struct SceneBuilder {
@@ -15,6 +20,10 @@ pub struct SceneBuilder {
     shapes: Vec<Shape>,
     materials: Vec<Material>,
     point_lights: Vec<PointLight>,
+    spot_lights: Vec<SpotLight>,
+    /// (direction toward the light, irradiance)
+    directional: Vec<(Vec3, Rgb)>,
+    environment: Option<EnvironmentDef>,
     camera: Option<Camera>,
     defaults: RenderDefaults,
     source: String,
@@ -36,6 +45,9 @@ impl SceneBuilder {
             shapes: Vec::new(),
             materials: Vec::new(),
             point_lights: Vec::new(),
+            spot_lights: Vec::new(),
+            directional: Vec::new(),
+            environment: None,
             camera: None,
             defaults: RenderDefaults::default(),
             source: String::from("(built in code)"),
@@ -100,6 +112,27 @@ impl SceneBuilder {
         });
     }
 
+    pub fn spot_light(&mut self, light: SpotLight) {
+        self.spot_lights.push(light);
+    }
+
+    /// A directional light: parallel light arriving from direction `toward_light` (pointing from the scene to
+    /// the light) with `irradiance` on a surface facing it.
+    pub fn directional_light(&mut self, toward_light: Vec3, irradiance: Rgb) {
+        self.directional
+            .push((toward_light.normalize(), irradiance));
+    }
+
+    /// The environment: a constant radiance, or a lat-long map times `scale`, rotated by `to_local`
+    /// (world → map). At most one; a second replaces the first.
+    pub fn environment(&mut self, map: Option<Arc<Image>>, scale: Rgb, to_local: glam::Mat3) {
+        self.environment = Some(EnvironmentDef {
+            map,
+            scale,
+            to_local,
+        });
+    }
+
     pub fn camera(&mut self, camera: Camera) {
         self.camera = Some(camera);
     }
@@ -147,8 +180,34 @@ impl SceneBuilder {
         for p in self.point_lights {
             lights.push(Light::Point(p));
         }
-        let light_sampler = LightSampler::new(&lights);
+        for p in self.spot_lights {
+            lights.push(Light::Spot(p));
+        }
         let accel = Accel::new(&self.meshes, &self.spheres);
+        let mut bounds = accel.bounds();
+        bounds.include(camera.position);
+        let (center, radius) = bounds.bounding_sphere();
+        let scene_sphere = SceneSphere {
+            center,
+            radius: radius.max(1e-3) * 1.01,
+        };
+        for (w, e) in self.directional {
+            lights.push(Light::Directional(DirectionalLight {
+                w_env: w,
+                irradiance: e,
+                sphere: scene_sphere,
+            }));
+        }
+        let mut environment = None;
+        if let Some(env) = self.environment {
+            let l = match env.map {
+                Some(m) => EnvironmentLight::from_map(m, env.scale, env.to_local, scene_sphere),
+                None => EnvironmentLight::constant(env.scale, scene_sphere),
+            };
+            environment = Some(lights.len() as u32);
+            lights.push(Light::Environment(l));
+        }
+        let light_sampler = LightSampler::new(&lights);
         Ok(Scene {
             meshes: self.meshes,
             mesh_shape: self.mesh_shape,
@@ -158,10 +217,18 @@ impl SceneBuilder {
             materials: self.materials,
             lights,
             light_sampler,
+            environment,
+            scene_sphere,
             camera,
             defaults: self.defaults,
             accel,
             source: self.source,
         })
     }
+}
+
+struct EnvironmentDef {
+    map: Option<Arc<Image>>,
+    scale: Rgb,
+    to_local: glam::Mat3,
 }

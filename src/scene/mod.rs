@@ -8,7 +8,7 @@ pub use builder::SceneBuilder;
 use crate::bsdf::SurfaceBsdf;
 use crate::camera::Camera;
 use crate::geometry::{Accel, Bounds3, Hit, Mesh, PrimitiveRef, Sphere, SurfaceInteraction};
-use crate::light::{AreaEmission, Light, LightSampler};
+use crate::light::{AreaEmission, Light, LightSampler, SceneSphere};
 use crate::material::Material;
 use crate::math::{offset_ray_origin, Frame, Ray};
 use glam::{Vec2, Vec3};
@@ -60,6 +60,10 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     pub light_sampler: LightSampler,
+    /// The environment light (radiance from every direction rays escape to), if any.
+    pub environment: Option<u32>,
+    /// Bounding sphere of the geometry (for lights at infinity).
+    pub scene_sphere: SceneSphere,
     pub camera: Camera,
     pub defaults: RenderDefaults,
     pub accel: Accel,

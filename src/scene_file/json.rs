@@ -6,7 +6,7 @@ use super::{obj, SceneError, Warnings};
 use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
 use crate::geometry::{Mesh, Sphere};
-use crate::light::AreaEmission;
+use crate::light::{AreaEmission, SpotLight};
 use crate::material::{Material, MaterialKind, Roughness, Texture};
 use crate::math::Transform;
 use crate::scene::{RenderDefaults, Scene, SceneBuilder};
@@ -330,7 +330,37 @@ enum ScaleArg {
 #[derive(Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 enum LightDef {
-    Point { position: V3, intensity: V3 },
+    Point {
+        position: V3,
+        intensity: V3,
+    },
+    Spot {
+        position: V3,
+        look_at: V3,
+        intensity: V3,
+        /// half-angle of the cone, degrees
+        cutoff_angle: Num,
+        /// half-angle of the full-strength core, degrees (default: 3/4 of the cutoff)
+        #[serde(default)]
+        beam_width: Option<Num>,
+    },
+    Directional {
+        /// the direction the light travels in
+        direction: V3,
+        irradiance: V3,
+    },
+    Environment {
+        #[serde(default)]
+        radiance: Option<V3>,
+        /// lat-long EXR or PNG map
+        #[serde(default)]
+        file: Option<String>,
+        #[serde(default)]
+        scale: Option<ScaleArg>,
+        /// rotation of the map about +y, degrees
+        #[serde(default)]
+        rotate_y: Option<Num>,
+    },
 }
 
 struct Ctx<'a> {
@@ -639,19 +669,99 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     }
 
     for (i, l) in f.lights.iter().enumerate() {
+        let path = format!("lights[{i}]");
+        let non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
+            let v = v3(v);
+            if v.min_element() < 0.0 {
+                Err(ctx.err(
+                    &format!("{path}.{field}"),
+                    format!("{field} must not be negative"),
+                ))
+            } else {
+                Ok(v)
+            }
+        };
         match l {
             LightDef::Point {
                 position,
                 intensity,
             } => {
-                let it = v3(intensity);
-                if it.min_element() < 0.0 {
+                let it = non_negative(intensity, "intensity")?;
+                b.point_light(v3(position), it);
+            }
+            LightDef::Spot {
+                position,
+                look_at,
+                intensity,
+                cutoff_angle,
+                beam_width,
+            } => {
+                let it = non_negative(intensity, "intensity")?;
+                let dir = v3(look_at) - v3(position);
+                if dir.length_squared() == 0.0 {
+                    return Err(ctx.err(&format!("{path}.look_at"), "look_at equals position"));
+                }
+                let cut = cutoff_angle.0;
+                if !(cut > 0.0 && cut <= 90.0) {
                     return Err(ctx.err(
-                        &format!("lights[{i}].intensity"),
-                        "intensity must not be negative",
+                        &format!("{path}.cutoff_angle"),
+                        "must lie in (0, 90] degrees",
                     ));
                 }
-                b.point_light(v3(position), it);
+                let beam = beam_width.map_or(0.75 * cut, |b| b.0);
+                if !(beam >= 0.0 && beam <= cut) {
+                    return Err(ctx.err(
+                        &format!("{path}.beam_width"),
+                        "must lie in [0, cutoff_angle] degrees",
+                    ));
+                }
+                b.spot_light(SpotLight::new(v3(position), dir, it, cut, beam));
+            }
+            LightDef::Directional {
+                direction,
+                irradiance,
+            } => {
+                let e = non_negative(irradiance, "irradiance")?;
+                let d = v3(direction);
+                if d.length_squared() == 0.0 {
+                    return Err(ctx.err(&format!("{path}.direction"), "direction is zero"));
+                }
+                b.directional_light(-d.normalize(), e);
+            }
+            LightDef::Environment {
+                radiance,
+                file: map_file,
+                scale,
+                rotate_y,
+            } => {
+                let scale = match scale {
+                    None => Vec3::ONE,
+                    Some(ScaleArg::Uniform(s)) => Vec3::splat(s.0),
+                    Some(ScaleArg::Axes(v)) => v3(v),
+                };
+                if scale.min_element() < 0.0 {
+                    return Err(ctx.err(&format!("{path}.scale"), "scale must not be negative"));
+                }
+                let rot = glam::Mat3::from_rotation_y(-rotate_y.map_or(0.0, |r| r.0).to_radians());
+                match (radiance, map_file) {
+                    (Some(r), None) => {
+                        b.environment(None, non_negative(r, "radiance")? * scale, rot)
+                    }
+                    (None, Some(rel)) => {
+                        let full = base.join(rel);
+                        let img = Image::load(&full, false).map_err(|m| {
+                            ctx.err(&format!("{path}.file"), format!("{}: {m}", full.display()))
+                        })?;
+                        if img.pixels.iter().any(|p| p.min_element() < 0.0) {
+                            return Err(ctx.err(
+                                &format!("{path}.file"),
+                                format!("{}: negative radiance", full.display()),
+                            ));
+                        }
+                        b.environment(Some(Arc::new(img)), scale, rot);
+                    }
+                    _ => return Err(ctx.err(&path, "an environment needs either radiance or file")),
+                }
             }
         }
     }

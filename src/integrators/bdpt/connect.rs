@@ -32,11 +32,13 @@ pub fn connect(
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
-        let VertexKind::Surface { si, .. } = &b.kind else {
-            return None;
+        let le = match &b.kind {
+            VertexKind::Surface { si, .. } => scene.lights[si.light? as usize].le(si.ng, b.wo),
+            VertexKind::Light { light } if b.infinite => {
+                scene.lights[*light as usize].radiance_from(b.w_env())
+            }
+            _ => return None,
         };
-        let li = si.light?;
-        let le = scene.lights[li as usize].le(si.ng, b.wo);
         let c = b.beta * le;
         return (c != Rgb::ZERO).then_some(Connection {
             c,
@@ -89,7 +91,11 @@ pub fn connect(
             return None;
         }
         let c = b.beta * f_b * b.abs_cos(ds.ls.wi) * ds.ls.li / ds.pdf();
-        let x0 = Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0);
+        let x0 = if scene.lights[ds.light as usize].is_infinite() {
+            Vertex::infinite_light(ds.light, ds.ls.p, ds.ls.wi, Rgb::ZERO, 0.0)
+        } else {
+            Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0)
+        };
         return (c != Rgb::ZERO).then_some(Connection {
             c,
             sampled: Some(x0),

@@ -12,6 +12,7 @@ use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::sampling::MisHeuristic;
 use crate::scene::Scene;
+use glam::Vec3;
 
 /// The densities of one vertex of the joined path, from the light side and from the camera side.
 #[derive(Clone, Copy, Debug, Default)]
@@ -34,10 +35,22 @@ pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32
     let light_index = z0.light_index().expect("z0 lies on a light");
     let light = &scene.lights[light_index as usize];
     let pmf = scene.light_sampler.pmf(light_index as usize);
+    let p_l1 = super::vertex::light_emission_density(scene, z0, z1);
+    if z0.infinite {
+        // the endpoint is a direction: emission and next-event estimation both pick it by the light's
+        // directional density (1 for a directional light)
+        let p = pmf
+            * if light.is_delta_direction() {
+                1.0
+            } else {
+                light.pdf_li(z1.p, z1.p + z0.w_env(), Vec3::ZERO)
+            };
+        return (p, p, p_l1);
+    }
     let d = z1.p - z0.p;
     let dist2 = d.length_squared();
     let w = d / dist2.sqrt();
-    let (pdf_pos, pdf_dir) = light.pdf_le(z0.ng, w);
+    let (pdf_pos, _) = light.pdf_le(z0.ng, w);
     let p_l0 = pmf * pdf_pos;
     let p_d0 = if light.is_delta_position() {
         p_l0
@@ -45,7 +58,6 @@ pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32
         let pdf_solid = light.pdf_li(z1.p, z0.p, z0.ng);
         pmf * pdf_solid * w.dot(z0.ng).abs() / dist2
     };
-    let p_l1 = z0.convert_density(pdf_dir, z1);
     (p_l0, p_d0, p_l1)
 }
 
@@ -136,7 +148,16 @@ pub fn weight(
     e[0].p_light = p_l0;
     e[1].p_light = p_l1;
     e[0].delta = false; // a point light is connectible; its delta position rules out i = 0 below
-    let z0_delta_position = matches!(&z(0).kind, VertexKind::Light { light } if scene.lights[*light as usize].is_delta_position());
+    let (z0_unhittable, z0_infinite) = match &z(0).kind {
+        VertexKind::Light { light } => {
+            let l = &scene.lights[*light as usize];
+            (
+                l.is_delta_position() || l.is_delta_direction(),
+                z(0).infinite,
+            )
+        }
+        _ => (false, false),
+    };
 
     // relative density of strategy i to the regular chain (only i = 1 differs)
     // (for k = 1 the s = 1 strategy is (1, 1): the light subpath's own x0 joined to the lens, no NEE)
@@ -149,7 +170,9 @@ pub fn weight(
     };
     let valid = |i: usize| -> bool {
         if i == 0 {
-            !z0_delta_position && !e[0].delta
+            !z0_unhittable && !e[0].delta
+        } else if i == 1 && k == 1 && z0_infinite {
+            false // (1, 1): a light at infinity is not joined to the lens
         } else {
             !e[i - 1].delta && !e[i].delta
         }

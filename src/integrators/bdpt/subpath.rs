@@ -33,6 +33,16 @@ pub fn random_walk(
     loop {
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
+            // a camera path escaping the scene reaches the environment: an endpoint on a light at infinity
+            // (found by the s = 0 strategy), its density a solid-angle density
+            if mode == TransportMode::Radiance {
+                if let Some(env) = scene.environment {
+                    let prev = path.last().expect("walk starts from an endpoint");
+                    let p_far = scene.scene_sphere.far_point(prev.p, ray.d);
+                    let pdf = if fwd_is_delta { DELTA_DENSITY } else { pdf_fwd };
+                    path.push(Vertex::infinite_light(env, p_far, ray.d, beta, pdf));
+                }
+            }
             break;
         };
         let wo = -ray.d;
@@ -140,7 +150,19 @@ pub fn light_subpath(
     if pdf_pos <= 0.0 || le.pdf_dir <= 0.0 || le.le == Rgb::ZERO {
         return;
     }
-    let x0 = Vertex::light(li as u32, le.p, le.n, Rgb::splat(1.0 / pdf_pos), pdf_pos);
+    let beta0 = Rgb::splat(1.0 / pdf_pos);
+    // lights at infinity: the endpoint is a direction; the walk's first density is the disk's, projected
+    let (x0, first_density) = if light.is_infinite() {
+        (
+            Vertex::infinite_light(li as u32, le.p, -le.dir, beta0, pmf * le.pdf_dir),
+            le.pdf_pos,
+        )
+    } else {
+        (
+            Vertex::light(li as u32, le.p, le.n, beta0, pdf_pos),
+            le.pdf_dir,
+        )
+    };
     let cos = x0.abs_cos(le.dir);
     let beta = le.le * cos / (pdf_pos * le.pdf_dir);
     path.push(x0);
@@ -154,7 +176,7 @@ pub fn light_subpath(
         scene,
         ray,
         beta,
-        le.pdf_dir,
+        first_density,
         max_vertices - 1,
         rr_depth,
         TransportMode::Importance,

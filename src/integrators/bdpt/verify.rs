@@ -21,7 +21,10 @@ pub fn joined_path(light: &[Vertex], cam: &[Vertex], s: usize, t: usize) -> Vec<
 
 fn as_light_endpoint(v: &Vertex) -> Option<Vertex> {
     let li = v.light_index()?;
-    Some(Vertex::light(li, v.p, v.ng, v.beta, 0.0))
+    Some(Vertex {
+        infinite: v.infinite,
+        ..Vertex::light(li, v.p, v.ng, v.beta, 0.0)
+    })
 }
 
 /// Re-derives a surface vertex as seen from a subpath arriving from `from`.
@@ -69,9 +72,7 @@ fn recompute(scene: &Scene, path: &mut [Vertex], mode: TransportMode) {
         let w = (first.p - e.p).normalize();
         path[1].pdf_fwd = match &e.kind {
             VertexKind::Camera => e.convert_density(scene.camera.pdf_we(e.p, w).1, &first),
-            VertexKind::Light { light } => {
-                e.convert_density(scene.lights[*light as usize].pdf_le(e.ng, w).1, &first)
-            }
+            VertexKind::Light { .. } => super::vertex::light_emission_density(scene, &e, &first),
             VertexKind::Surface { .. } => first.pdf_fwd,
         };
     }

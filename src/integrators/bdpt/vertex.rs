@@ -39,6 +39,9 @@ pub struct Vertex {
     pub beta: Rgb,
     pub pdf_fwd: f32,
     pub pdf_rev: f32,
+    /// A light at infinity (environment, directional): `ng` is minus the direction toward the light, and
+    /// densities of reaching it are solid-angle densities (Veach 1997, §10.3.5's directional endpoint).
+    pub infinite: bool,
     /// The walk scattered through a Dirac-delta lobe here (a mirror, smooth glass, or the specular coat of a
     /// plastic). Set per sample, so a BSDF with both kinds of lobes is delta on some paths and not others;
     /// strategies connecting at a delta vertex cannot build the path.
@@ -55,6 +58,7 @@ impl Vertex {
             beta,
             pdf_fwd: pdf_pos,
             pdf_rev: 0.0,
+            infinite: false,
             delta: false,
         }
     }
@@ -68,8 +72,24 @@ impl Vertex {
             beta,
             pdf_fwd: pdf_pos,
             pdf_rev: 0.0,
+            infinite: false,
             delta: false,
         }
+    }
+
+    /// An endpoint on a light at infinity seen along `w_env` (from the scene toward the light); `p` is a
+    /// point far along it (or on the emission disk).
+    pub fn infinite_light(light: u32, p: Vec3, w_env: Vec3, beta: Rgb, pdf: f32) -> Self {
+        Vertex {
+            infinite: true,
+            ..Vertex::light(light, p, -w_env, beta, pdf)
+        }
+    }
+
+    /// For an infinite-light vertex: the direction from the scene toward the light.
+    #[inline]
+    pub fn w_env(&self) -> Vec3 {
+        -self.ng
     }
 
     pub fn surface(si: SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
@@ -81,14 +101,25 @@ impl Vertex {
             beta,
             pdf_fwd: 0.0,
             pdf_rev: 0.0,
+            infinite: false,
             delta: false,
         }
     }
 
     /// Converts a solid-angle density of leaving this vertex toward `next` into an area density at `next`:
     /// p_A = p_ω |cos θ_next| / d² (no cosine at a point that lies on no surface).
+    ///
+    /// Lights at infinity: reaching one is measured by direction, so a density toward it stays a solid-angle
+    /// density; leaving one, `pdf_solid_angle` is the density of the emission disk and the next vertex's
+    /// density is that, projected along the parallel beam: p · |cos θ_next| (pbrt-v3 §16.3.2).
     #[inline]
     pub fn convert_density(&self, pdf_solid_angle: f32, next: &Vertex) -> f32 {
+        if next.infinite {
+            return pdf_solid_angle;
+        }
+        if self.infinite {
+            return pdf_solid_angle * next.ng.dot(self.ng).abs();
+        }
         let d = next.p - self.p;
         let dist2 = d.length_squared();
         if dist2 == 0.0 {
@@ -124,10 +155,14 @@ impl Vertex {
     pub fn f(&self, scene: &Scene, w: Vec3, mode: TransportMode) -> Rgb {
         match &self.kind {
             VertexKind::Surface { bsdf, .. } => bsdf.eval(self.wo, w, mode),
-            VertexKind::Light { light } => match &scene.lights[*light as usize] {
-                crate::light::Light::Point(pl) => pl.intensity,
-                l => l.le(self.ng, w),
-            },
+            VertexKind::Light { light } => {
+                let l = &scene.lights[*light as usize];
+                if l.is_delta_position() {
+                    l.intensity_toward(w)
+                } else {
+                    l.le(self.ng, w)
+                }
+            }
             VertexKind::Camera => Rgb::splat(scene.camera.importance(self.p, w).0),
         }
     }
@@ -138,7 +173,7 @@ impl Vertex {
     pub fn is_connectible(&self) -> bool {
         match &self.kind {
             VertexKind::Surface { bsdf, .. } => !bsdf.is_delta(),
-            _ => true,
+            _ => !self.infinite,
         }
     }
 
@@ -151,4 +186,21 @@ impl Vertex {
             VertexKind::Camera => None,
         }
     }
+}
+
+/// The density with which the light endpoint z0 generates z1 by emission, in area measure at z1 (for lights
+/// at infinity: the emission disk's density projected along the beam).
+#[inline]
+pub fn light_emission_density(scene: &Scene, z0: &Vertex, z1: &Vertex) -> f32 {
+    let Some(li) = z0.light_index() else {
+        return 0.0;
+    };
+    let light = &scene.lights[li as usize];
+    if z0.infinite {
+        let (pdf_pos, _) = light.pdf_le(z0.ng, -z0.w_env());
+        return z0.convert_density(pdf_pos, z1);
+    }
+    let w = (z1.p - z0.p).normalize();
+    let (_, pdf_dir) = light.pdf_le(z0.ng, w);
+    z0.convert_density(pdf_dir, z1)
 }
