@@ -9,6 +9,7 @@ use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::stats::{is_valid_contribution, BadSamples};
 use anyhow::{anyhow, Result};
+use glam::DVec3;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -29,6 +30,11 @@ pub struct RenderSettings {
     pub progress: bool,
     /// Set from outside (Ctrl-C) to stop early; completed samples are kept.
     pub cancel: Option<Arc<AtomicBool>>,
+    /// Samples per pixel in one pass (one batch of the error bars) [default: [`default_pass_spp`]].
+    pub pass_spp: Option<u32>,
+    /// On interruption, keep the samples of the unfinished pass in the film (a partial render), or drop them
+    /// (a checkpoint, which must end on a pass boundary).
+    pub keep_partial_pass: bool,
 }
 
 impl Default for RenderSettings {
@@ -42,6 +48,8 @@ impl Default for RenderSettings {
             sample_start: 0,
             progress: false,
             cancel: None,
+            pass_spp: None,
+            keep_partial_pass: true,
         }
     }
 }
@@ -55,6 +63,8 @@ pub struct RenderStats {
     pub bad: BadSamples,
     pub interrupted: bool,
     pub threads: usize,
+    /// Complete passes' samples per pixel rendered by this call.
+    pub samples_per_pixel: u32,
 }
 
 pub struct RenderOutput {
@@ -77,8 +87,44 @@ impl RenderOutput {
 
 const ROWS_PER_TASK: u32 = 2;
 
-/// Renders `scene`. Fails only on setup errors (thread pool).
+/// What the render loop reports after each pass.
+pub struct PassInfo {
+    /// Index of the next sample to render (one past the last complete pass).
+    pub next_sample: u64,
+    /// Samples per pixel done so far in this render call.
+    pub done: u32,
+    pub elapsed: Duration,
+}
+
+/// The number of samples per pixel in one pass (one batch of the error bars): about a million samples per
+/// pass, fewer when that would leave fewer than 16 batches.
+pub fn default_pass_spp(npix: u64, spp: u32, time_limited: bool) -> u32 {
+    let target: u64 = if time_limited { 1 << 16 } else { 1 << 20 };
+    let by_size = (target / npix.max(1)).clamp(1, 1 << 16) as u32;
+    if time_limited {
+        by_size
+    } else {
+        by_size.min((spp / 16).max(1))
+    }
+}
+
+/// Renders `scene` into a new film.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
+    let mut film = Film::new(scene.camera.width, scene.camera.height);
+    let (stats, aux) = render_into(scene, settings, &mut film, |_, _| true)?;
+    Ok(RenderOutput { film, aux, stats })
+}
+
+/// Renders samples `settings.sample_start ..` into `film` (which may already hold earlier samples), calling
+/// `on_pass` after every complete pass; rendering stops when it returns false, when `settings.spp` samples are
+/// done, when the time limit would be exceeded, or on cancellation (the interrupted pass is kept in the
+/// estimate, not in the error bars).
+pub fn render_into(
+    scene: &Scene,
+    settings: &RenderSettings,
+    film: &mut Film,
+    mut on_pass: impl FnMut(&PassInfo, &Film) -> bool,
+) -> Result<(RenderStats, Option<AuxImages>)> {
     let threads = if settings.threads == 0 {
         std::thread::available_parallelism()
             .map(|n| n.get())
@@ -91,8 +137,14 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         .build()
         .map_err(|e| anyhow!("cannot start {threads} render threads: {e}"))?;
     let (w, h) = (scene.camera.width, scene.camera.height);
+    if film.width != w || film.height != h {
+        return Err(anyhow!(
+            "internal error: film {}x{} for a {w}x{h} camera",
+            film.width,
+            film.height
+        ));
+    }
     let npix = w as u64 * h as u64;
-    let mut film = Film::new(w, h);
     let states: Vec<Mutex<ThreadState>> = (0..threads)
         .map(|_| Mutex::new(ThreadState::new(scene, &settings.integrator)))
         .collect();
@@ -106,30 +158,43 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     };
     let mut done: u32 = 0;
     let mut interrupted = false;
-    // aim for passes of about a million samples so progress, time limits and interruption stay responsive
-    let pass_samples: u64 = if settings.time_limit.is_some() {
-        1 << 16
-    } else {
-        1 << 20
+    let pass_target = settings
+        .pass_spp
+        .unwrap_or_else(|| default_pass_spp(npix, settings.spp, settings.time_limit.is_some()))
+        .max(1);
+    let mut pass_sum = vec![Rgb::ZERO; npix as usize];
+    let mut pass_count = vec![0u32; npix as usize];
+    let mut pass_splat = vec![
+        DVec3::ZERO;
+        if settings.integrator.kind.splats() {
+            npix as usize
+        } else {
+            0
+        }
+    ];
+    let mut light_paths_before = 0u64;
+    let mut stats = RenderStats {
+        threads,
+        ..Default::default()
     };
-    let per_pass_target = (pass_samples / npix.max(1)).clamp(1, 1 << 16) as u32;
     while done < settings.spp {
         if cancelled() {
             interrupted = true;
             break;
         }
         let pass_start = Instant::now();
-        let pass_spp = per_pass_target.min(settings.spp - done);
+        let pass_spp = pass_target.min(settings.spp - done);
         let first = settings.sample_start + done as u64;
         let row_len = w as usize * ROWS_PER_TASK as usize;
         let cancel_seen = AtomicBool::new(false);
+        pass_sum.iter_mut().for_each(|p| *p = Rgb::ZERO);
+        pass_count.iter_mut().for_each(|c| *c = 0);
         pool.install(|| {
-            film.sum
+            pass_sum
                 .par_chunks_mut(row_len)
-                .zip(film.sum_sq.par_chunks_mut(row_len))
-                .zip(film.count.par_chunks_mut(row_len))
+                .zip(pass_count.par_chunks_mut(row_len))
                 .enumerate()
-                .for_each(|(chunk, ((sum, sum_sq), count))| {
+                .for_each(|(chunk, (sum, count))| {
                     if cancelled() {
                         cancel_seen.store(true, Ordering::Relaxed);
                         return;
@@ -137,12 +202,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
                     let ti = rayon::current_thread_index().unwrap_or(0) % states.len();
                     let mut ts = states[ti].lock().expect("render thread state");
                     let y0 = chunk as u32 * ROWS_PER_TASK;
-                    for (i, ((s, q), c)) in sum
-                        .iter_mut()
-                        .zip(sum_sq.iter_mut())
-                        .zip(count.iter_mut())
-                        .enumerate()
-                    {
+                    for (i, (s, c)) in sum.iter_mut().zip(count.iter_mut()).enumerate() {
                         let px = (i as u32) % w;
                         let py = y0 + (i as u32) / w;
                         let pixel_index = py as u64 * w as u64 + px as u64;
@@ -164,7 +224,6 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
                             );
                             if is_valid_contribution(v) {
                                 *s += v;
-                                *q += v * v;
                             } else {
                                 ts.bad.record(px, py, sample_index);
                             }
@@ -176,18 +235,42 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
                     }
                 });
         });
+        // gather this pass's splats (per-thread f32 buffers, summed in thread order into f64)
+        let mut light_paths = 0u64;
+        pass_splat.iter_mut().for_each(|p| *p = DVec3::ZERO);
+        for st in &states {
+            let mut ts = st.lock().expect("render thread state");
+            light_paths += ts.light_paths;
+            for (a, b) in pass_splat.iter_mut().zip(ts.splat.iter_mut()) {
+                *a += b.as_dvec3();
+                *b = Rgb::ZERO;
+            }
+        }
+        let pass_light_paths = light_paths - light_paths_before;
+        light_paths_before = light_paths;
         if cancel_seen.load(Ordering::Relaxed) {
+            if settings.keep_partial_pass {
+                film.add_partial(&pass_sum, &pass_count, &pass_splat, pass_light_paths);
+            }
             interrupted = true;
             break;
         }
+        film.add_batch(&pass_sum, pass_spp, &pass_splat, pass_light_paths);
         done += pass_spp;
+        let elapsed = start.elapsed();
+        let info = PassInfo {
+            next_sample: settings.sample_start + done as u64,
+            done,
+            elapsed,
+        };
+        if !on_pass(&info, film) {
+            break;
+        }
         if let Some(limit) = settings.time_limit {
-            let elapsed = start.elapsed();
-            let pass_time = pass_start.elapsed();
             if let Some(p) = &progress {
                 p.set_position(elapsed.as_millis().min(limit.as_millis()) as u64);
             }
-            if elapsed + pass_time > limit {
+            if elapsed + pass_start.elapsed() > limit {
                 break;
             }
         }
@@ -195,22 +278,15 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
     if let Some(p) = &progress {
         p.finish_and_clear();
     }
-    let wall = start.elapsed();
-    let mut stats = RenderStats {
-        wall,
-        interrupted,
-        threads,
-        ..Default::default()
-    };
+    stats.wall = start.elapsed();
+    stats.interrupted = interrupted;
+    stats.samples_per_pixel = done;
     let mut aux: Option<AuxImages> = None;
     for st in states {
         let ts = st.into_inner().expect("render thread state");
         stats.rays += ts.rays;
         stats.light_paths += ts.light_paths;
         stats.bad.merge(&ts.bad);
-        if !ts.splat.is_empty() {
-            film.add_splats(&ts.splat);
-        }
         if ts.aux.enabled() {
             match &mut aux {
                 Some(a) => a.merge(&ts.aux),
@@ -219,8 +295,7 @@ pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> 
         }
     }
     stats.camera_samples = film.count.iter().map(|&c| c as u64).sum();
-    film.light_paths = stats.light_paths;
-    Ok(RenderOutput { film, aux, stats })
+    Ok((stats, aux))
 }
 
 fn make_progress(settings: &RenderSettings, npix: u64) -> Option<indicatif::ProgressBar> {

@@ -1,0 +1,229 @@
+//! The command line. Parses flags, loads scenes, runs renders, writes outputs; no light transport here.
+//! - `veach render`: one image (EXR + PNG preview), optional per-strategy and per-depth images;
+//! - `veach reference` / `veach merge`: long, resumable, splittable reference renders with error bars;
+//! - `veach compare` / `veach diff`: convergence and efficiency against a reference.
+
+mod compare;
+mod reference;
+mod render;
+
+use crate::integrators::{AuxRequest, IntegratorKind, IntegratorSettings};
+use crate::sampling::MisHeuristic;
+use crate::scene::Scene;
+use anyhow::{anyhow, bail, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+pub use render::metadata;
+
+#[derive(Parser)]
+#[command(
+    name = "veach",
+    version,
+    about = "A physically based renderer built around bidirectional path tracing with MIS"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to an OpenEXR image (linear RGB) and a PNG preview beside it.
+    Render(render::RenderArgs),
+    /// Render a converged reference with per-pixel error bars; checkpoints, resumes, splits into sample ranges.
+    Reference(reference::ReferenceArgs),
+    /// Merge references of disjoint sample ranges of one scene into the reference of their union.
+    Merge(reference::MergeArgs),
+    /// Run integrators at growing equal-time or equal-sample budgets and measure them against a reference.
+    Compare(compare::CompareArgs),
+    /// Error metrics of one image against another, and a false-colour error map.
+    Diff(compare::DiffArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum Integrator {
+    /// Unidirectional path tracing with next-event estimation and MIS.
+    Path,
+    /// Light tracing: light subpaths connected to the camera.
+    Light,
+    /// Bidirectional path tracing: every (s, t) strategy, MIS-weighted.
+    Bdpt,
+}
+
+impl Integrator {
+    pub fn kind(self) -> IntegratorKind {
+        match self {
+            Integrator::Path => IntegratorKind::Path,
+            Integrator::Light => IntegratorKind::Light,
+            Integrator::Bdpt => IntegratorKind::Bdpt,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Mis {
+    /// p_s / Σ p_i
+    Balance,
+    /// p_s² / Σ p_i²
+    Power,
+    /// 1 / number of strategies
+    Uniform,
+}
+
+/// Options shared by every command that renders.
+#[derive(clap::Args, Clone)]
+pub struct EstimatorArgs {
+    /// Largest number of path segments: 1 = emitters only, 2 = direct lighting, … [default: scene, else 16].
+    #[arg(long)]
+    pub max_depth: Option<u32>,
+    /// Russian roulette starts after this many segments.
+    #[arg(long, default_value_t = 5)]
+    pub rr_depth: u32,
+    /// Random seed [default: the scene's render.seed, else 0]. Same seed, same image, whatever --threads.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads [default: all cores].
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Override the image resolution, e.g. 640x480 (the vertical field of view is kept).
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// MIS heuristic [default: balance for bdpt, power for path].
+    #[arg(long, value_enum)]
+    pub mis: Option<Mis>,
+    /// No progress bar.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl EstimatorArgs {
+    /// The estimator settings for `kind` on `scene`, validated.
+    pub fn settings(
+        &self,
+        scene: &Scene,
+        kind: IntegratorKind,
+        aux: AuxRequest,
+    ) -> Result<IntegratorSettings> {
+        let mis = match self.mis {
+            Some(Mis::Balance) => MisHeuristic::Balance,
+            Some(Mis::Power) => MisHeuristic::Power,
+            Some(Mis::Uniform) => MisHeuristic::Uniform,
+            None if kind == IntegratorKind::Path => crate::integrators::path::DEFAULT_MIS,
+            None => MisHeuristic::Balance,
+        };
+        let max_depth = self.max_depth.unwrap_or(scene.defaults.max_depth);
+        if max_depth == 0 || max_depth > 1024 {
+            bail!("--max-depth must be between 1 and 1024 segments, got {max_depth}");
+        }
+        Ok(IntegratorSettings {
+            kind,
+            max_depth,
+            rr_depth: self.rr_depth,
+            mis,
+            aux,
+        })
+    }
+
+    pub fn seed(&self, scene: &Scene) -> u64 {
+        self.seed.unwrap_or(scene.defaults.seed)
+    }
+}
+
+pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT, got '{s}'"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in '{s}'"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in '{s}'"))?;
+    if w == 0 || h == 0 || w > 1 << 15 || h > 1 << 15 {
+        return Err(format!("resolution {w}x{h} is outside 1x1 … 32768x32768"));
+    }
+    Ok((w, h))
+}
+
+/// Runs the CLI; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Render(a) => render::run(a),
+        Command::Reference(a) => reference::run(a),
+        Command::Merge(a) => reference::run_merge(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Diff(a) => compare::run_diff(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            1
+        }
+    }
+}
+
+/// Loads a scene file, printing its warnings; applies a resolution override.
+pub fn load_scene(path: &Path, resolution: Option<(u32, u32)>) -> Result<Scene> {
+    let (mut scene, warnings) = crate::scene_file::load(path).map_err(|e| anyhow!("{e}"))?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    if let Some((w, h)) = resolution {
+        scene.camera = scene.camera.with_resolution(w, h).map_err(|e| anyhow!(e))?;
+    }
+    Ok(scene)
+}
+
+/// Hash of a scene file's bytes, naming the scene in reference files.
+pub fn scene_hash(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok(crate::reference::hash_bytes(&bytes))
+}
+
+/// Sets up Ctrl-C / SIGTERM handling: the first signal asks the render to stop (the flag returned), a second
+/// one exits at once.
+pub fn install_interrupt_handler() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = flag.clone();
+    let _ = ctrlc::set_handler(move || {
+        if f.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\ninterrupted: finishing the samples under way …");
+    });
+    flag
+}
+
+/// Fails unless the folder of `path` exists.
+pub fn check_output_folder(path: &Path) -> Result<()> {
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        if !parent.is_dir() {
+            bail!("{}: the output folder does not exist", parent.display());
+        }
+    }
+    Ok(())
+}
+
+/// `NAME.exr` in the working directory for scene `scene`.
+pub fn default_output(scene: &Path, suffix: &str) -> PathBuf {
+    PathBuf::from(format!(
+        "{}{suffix}.exr",
+        scene
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "render".into())
+    ))
+}
