@@ -107,6 +107,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
     let (rw, rh) = (ref_img.width, ref_img.height);
     // the scene must be the reference's, and the resolution too
     let mut resolution = a.est.resolution;
+    let mut reference_seed: Option<u64> = None;
     if !a.any_reference {
         let r = Reference::load(&a.reference).with_context(|| {
             format!(
@@ -127,6 +128,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
         if resolution.is_none() {
             resolution = Some((rw, rh));
         }
+        reference_seed = Some(r.identity.seed);
     }
     let scene = load_scene(&a.scene, resolution)?;
     let load_time = t_load.elapsed();
@@ -148,6 +150,15 @@ pub fn run(a: CompareArgs) -> Result<i32> {
     });
     std::fs::create_dir_all(&out_dir)
         .with_context(|| format!("{}: cannot create the folder", out_dir.display()))?;
+    // the renders must be independent of the reference: never reuse its random streams
+    let seed = match (a.est.seed, reference_seed) {
+        (Some(s), Some(rs)) if s == rs => {
+            bail!("--seed {s} is the reference's own seed: the errors would be correlated")
+        }
+        (Some(s), _) => s,
+        (None, Some(rs)) => rs.wrapping_add(0x9e37_79b9),
+        (None, None) => scene.defaults.seed.wrapping_add(0x9e37_79b9),
+    };
     let k = a.steps;
     let mut reports: Vec<IntegratorReport> = Vec::new();
     for integ in &a.integrators {
@@ -167,7 +178,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
             integrator: settings_i,
             spp,
             time_limit,
-            seed: a.est.seed(&scene),
+            seed,
             threads: a.est.threads,
             sample_start: 0,
             progress: !a.est.quiet,
@@ -262,6 +273,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
         "mode": mode,
         "budget": time_budget.map(|t| serde_json::json!({"seconds": t})).unwrap_or_else(|| serde_json::json!({"spp": spp_budget})),
         "scene_load_time_s": load_time.as_secs_f64(),
+        "seed": seed,
         "metric": "relMSE = mean over pixels and channels of (a - b)^2 / (b + 0.01)^2; efficiency = 1 / (relMSE * render time)",
         "integrators": reports,
     });
