@@ -44,6 +44,71 @@ pub struct RenderArgs {
     /// Exposure of the PNG preview, in stops.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
+    /// Debug: replay one sample of pixel X,Y (see --sample) and print its path vertices, densities and MIS
+    /// weights instead of rendering. Nothing is written.
+    #[arg(long, value_name = "X,Y", value_parser = parse_pixel)]
+    pixel: Option<(u32, u32)>,
+    /// With --pixel: the sample index to replay (as reported for bad samples).
+    #[arg(long, default_value_t = 0, requires = "pixel")]
+    sample: u64,
+}
+
+fn parse_pixel(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y, got '{s}'"))?;
+    Ok((
+        x.trim().parse().map_err(|_| format!("bad x in '{s}'"))?,
+        y.trim().parse().map_err(|_| format!("bad y in '{s}'"))?,
+    ))
+}
+
+/// Replays one sample with tracing on.
+fn replay(
+    scene: &Scene,
+    settings: &RenderSettings,
+    (x, y): (u32, u32),
+    sample: u64,
+) -> Result<i32> {
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    if x >= w || y >= h {
+        bail!("pixel ({x}, {y}) lies outside the {w}x{h} image");
+    }
+    let mut ts = crate::integrators::ThreadState::new(scene, &settings.integrator);
+    ts.trace = Some(Vec::new());
+    ts.current = (x, y, sample);
+    let pixel_index = y as u64 * w as u64 + x as u64;
+    let mut sampler = crate::sampling::Sampler::new(settings.seed, pixel_index, sample, 0);
+    let mut light_sampler = crate::sampling::Sampler::new(settings.seed, pixel_index, sample, 1);
+    let v = crate::integrators::sample_pixel(
+        scene,
+        &settings.integrator,
+        x,
+        y,
+        &mut sampler,
+        &mut light_sampler,
+        &mut ts,
+    );
+    println!(
+        "{} sample {sample} of pixel ({x}, {y}), seed {}, max depth {}, MIS {}:",
+        settings.integrator.kind.name(),
+        settings.seed,
+        settings.integrator.max_depth,
+        settings.integrator.mis.name()
+    );
+    for line in ts.trace.take().unwrap_or_default() {
+        println!("  {line}");
+    }
+    let valid = crate::stats::is_valid_contribution(v);
+    println!(
+        "camera-side estimate {v:.6}{}",
+        if valid {
+            ""
+        } else {
+            "  <- BAD: would be rejected"
+        }
+    );
+    Ok(0)
 }
 
 pub fn run(a: RenderArgs) -> Result<i32> {
@@ -88,6 +153,9 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         pass_spp: None,
         keep_partial_pass: true,
     };
+    if let Some(p) = a.pixel {
+        return replay(&scene, &settings, p, a.sample);
+    }
     let out_exr = a
         .output
         .clone()

@@ -88,6 +88,9 @@ pub struct ThreadState {
     width: u32,
     /// (x, y, sample index) of the sample being taken, for bad-sample reports.
     pub current: (u32, u32, u64),
+    /// When set, integrators describe every vertex, density and weight of the sample here (debug replay of
+    /// one sample: `veach render --pixel X,Y --sample I`).
+    pub trace: Option<Vec<String>>,
 }
 
 impl ThreadState {
@@ -107,6 +110,7 @@ impl ThreadState {
             bdpt: bdpt::BdptBuffers::new(settings.max_depth),
             width: w,
             current: (0, 0, 0),
+            trace: None,
         }
     }
 
@@ -125,6 +129,14 @@ impl ThreadState {
             *p += c;
         }
         true
+    }
+
+    /// Appends a line to the trace, if tracing (the closure runs only then).
+    #[inline]
+    pub fn trace(&mut self, line: impl FnOnce() -> String) {
+        if let Some(t) = &mut self.trace {
+            t.push(line());
+        }
     }
 
     /// Pixel index of a raster position.

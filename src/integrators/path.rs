@@ -67,6 +67,12 @@ pub fn li(
             break;
         };
         let wo = -ray.d;
+        ts.trace(|| {
+            format!(
+                "segment {segments}: hit shape {} at p={:.5} ng={:.4} ns={:.4} t={:.5}, beta={:.5}",
+                scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
+            )
+        });
         if let Some(light) = si.light {
             let le = scene.lights[light as usize].le(si.ng, wo);
             if le != Rgb::ZERO {
@@ -78,6 +84,7 @@ pub fn li(
                 };
                 let c = beta * le * w;
                 l += c;
+                ts.trace(|| format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
                 if record {
                     ts.aux.record_depth(segments, pixel, c);
                 }
@@ -103,6 +110,12 @@ pub fn li(
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
                         l += c;
+                        ts.trace(|| {
+                            format!(
+                                "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
+                                ds.light, ds.ls.p, p_light, ds.pmf, f
+                            )
+                        });
                         if record {
                             ts.aux.record_depth(segments + 1, pixel, c);
                         }
@@ -115,6 +128,12 @@ pub fn li(
             break;
         };
         beta *= bs.weight;
+        ts.trace(|| {
+            format!(
+                "  bsdf sample wi={:.4} pdf {:.5e} delta {} weight {:.5}",
+                bs.wi, bs.pdf, bs.delta, bs.weight
+            )
+        });
         prev_pdf = bs.pdf;
         prev_delta = bs.delta;
         prev_p = si.p;

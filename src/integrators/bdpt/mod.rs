@@ -109,6 +109,10 @@ pub fn sample(
         ts,
     );
     ts.light_paths += 1;
+    if ts.trace.is_some() {
+        trace_subpath(ts, "camera", &buf.cam);
+        trace_subpath(ts, "light", &buf.light);
+    }
     let record = ts.aux.enabled();
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
@@ -124,6 +128,15 @@ pub fn sample(
             };
             let w = weight_with_endpoint(scene, settings, &mut buf, s, t, conn.sampled.as_ref());
             let c = conn.c * w;
+            ts.trace(|| {
+                let to = conn
+                    .raster
+                    .map_or(String::new(), |r| format!(" splat at raster {r:.2}"));
+                format!(
+                    "(s={s}, t={t}) k={k}: unweighted {:.5} MIS weight {w:.5} -> {c:.5}{to}",
+                    conn.c
+                )
+            });
             match conn.raster {
                 Some(r) => {
                     if ts.splat(r, c) && record {
@@ -142,4 +155,23 @@ pub fn sample(
     }
     ts.bdpt = buf;
     l
+}
+
+fn trace_subpath(ts: &mut ThreadState, name: &str, path: &[Vertex]) {
+    for (i, v) in path.iter().enumerate() {
+        let kind = match &v.kind {
+            vertex::VertexKind::Camera => "lens".to_string(),
+            vertex::VertexKind::Light { light } => format!(
+                "light {light}{}",
+                if v.infinite { " (at infinity)" } else { "" }
+            ),
+            vertex::VertexKind::Surface { si, .. } => format!("surface of shape {}", si.shape),
+        };
+        ts.trace(|| {
+            format!(
+                "{name}[{i}] {kind}: p={:.5} ng={:.4} beta={:.5} pdf_fwd={:.5e} pdf_rev={:.5e} delta={}",
+                v.p, v.ng, v.beta, v.pdf_fwd, v.pdf_rev, v.delta
+            )
+        });
+    }
 }
