@@ -108,6 +108,42 @@ pub fn default_pass_spp(npix: u64, spp: u32, time_limited: bool) -> u32 {
     }
 }
 
+/// Bytes the render will hold at once: the film's accumulators and pass buffers, one splat buffer per thread
+/// (splatting integrators), debug images, and the scene's geometry and BVH.
+pub fn estimate_memory(scene: &Scene, settings: &RenderSettings, threads: usize) -> u64 {
+    let npix = scene.camera.width as u64 * scene.camera.height as u64;
+    // film: sum, splat, batch_sq (3 × 24 B), count (4 B); pass buffers: sum (12), count (4), splat (24)
+    let mut per_pixel: u64 = 3 * 24 + 4 + 12 + 4;
+    if settings.integrator.kind.splats() {
+        per_pixel += 24 + 12 * threads as u64;
+    }
+    let aux = &settings.integrator.aux;
+    let images = aux.strategies_up_to.map_or(0, |k| {
+        let k = k.min(settings.integrator.max_depth) as u64;
+        2 * (k * (k + 3) / 2)
+    }) + if aux.per_depth {
+        settings.integrator.max_depth as u64 + 1
+    } else {
+        0
+    };
+    per_pixel += images * 12 * threads as u64;
+    let geometry = scene.triangle_count() as u64 * 160
+        + scene
+            .meshes
+            .iter()
+            .map(|m| m.positions.len() as u64 * 32)
+            .sum::<u64>();
+    npix * per_pixel + geometry
+}
+
+/// Available memory in bytes (Linux: MemAvailable from /proc/meminfo), if known.
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
 /// Renders `scene` into a new film.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
     let mut film = Film::new(scene.camera.width, scene.camera.height);
@@ -136,6 +172,17 @@ pub fn render_into(
         .num_threads(threads)
         .build()
         .map_err(|e| anyhow!("cannot start {threads} render threads: {e}"))?;
+    let need = estimate_memory(scene, settings, threads);
+    if let Some(avail) = available_memory() {
+        if need > avail {
+            return Err(anyhow!(
+                "this render needs about {:.1} GiB (film, per-thread buffers, debug images) but only {:.1} GiB are available: \
+                 lower the resolution, the number of threads or the debug images",
+                need as f64 / (1u64 << 30) as f64,
+                avail as f64 / (1u64 << 30) as f64
+            ));
+        }
+    }
     let (w, h) = (scene.camera.width, scene.camera.height);
     if film.width != w || film.height != h {
         return Err(anyhow!(

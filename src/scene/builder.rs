@@ -27,6 +27,8 @@ pub struct SceneBuilder {
     camera: Option<Camera>,
     defaults: RenderDefaults,
     source: String,
+    /// Problems worth telling the user about (the scene still builds).
+    pub warnings: Vec<String>,
 }
 
 impl Default for SceneBuilder {
@@ -51,6 +53,7 @@ impl SceneBuilder {
             camera: None,
             defaults: RenderDefaults::default(),
             source: String::from("(built in code)"),
+            warnings: Vec::new(),
         }
     }
 
@@ -208,6 +211,10 @@ impl SceneBuilder {
             lights.push(Light::Environment(l));
         }
         let light_sampler = LightSampler::new(&lights);
+        if !lights.is_empty() && light_sampler.is_empty() {
+            self.warnings
+                .push("every light has zero power: the image will be black".into());
+        }
         Ok(Scene {
             meshes: self.meshes,
             mesh_shape: self.mesh_shape,
@@ -219,6 +226,7 @@ impl SceneBuilder {
             light_sampler,
             environment,
             scene_sphere,
+            warnings: self.warnings,
             camera,
             defaults: self.defaults,
             accel,

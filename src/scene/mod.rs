@@ -69,6 +69,8 @@ pub struct Scene {
     pub accel: Accel,
     /// Where the scene came from (for metadata).
     pub source: String,
+    /// Problems found while building (the scene still renders).
+    pub warnings: Vec<String>,
 }
 
 impl Scene {

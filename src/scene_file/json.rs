@@ -766,6 +766,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         }
     }
     let scene = b.build().map_err(|m| ctx.err("", m))?;
+    for w in &scene.warnings {
+        warnings.push(format!("{}: {w}", file.display()));
+    }
     if scene.lights.is_empty() {
         warnings.push(format!(
             "{}: the scene has no lights: the image will be black",
