@@ -35,10 +35,10 @@ fn bits(film: &Film) -> Vec<u32> {
         .collect()
 }
 
-fn sum_bits(film: &Film) -> Vec<u32> {
+/// The bits of the film's per-pixel camera-sample sums.
+fn sum_bits(film: &Film) -> Vec<u64> {
     film.sum
         .iter()
-        .chain(&film.sum_sq)
         .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
         .collect()
 }
@@ -107,7 +107,7 @@ fn check_against_reference(
     let mut worst: f64 = 0.0;
     for (i, px) in img.iter().enumerate() {
         let cam = if f.count[i] > 0 {
-            (f.sum[i] / f.count[i] as f32).as_dvec3()
+            f.sum[i] / f.count[i] as f64
         } else {
             DVec3::ZERO
         };
