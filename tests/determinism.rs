@@ -4,9 +4,11 @@
 //! per-thread f32 buffers summed in an order that depends on scheduling: their per-pixel camera-sample sums
 //! stay bitwise identical, and their images must equal a sequential double-precision sum of the very same
 //! per-sample contributions within the rounding bound of f32 accumulation, (A + T + 3) · 2⁻²⁴ relative for a
-//! pixel whose buffers receive A additions over T threads. (A flat 1e-5 is not a rounding bound: a pixel
-//! that sees the area light receives thousands of nearly equal splats, and their f32 sum is off by ~1e-4.)
-//! A different seed must change the image, or the test would be vacuous.
+//! pixel whose buffers receive A additions over T threads. (A flat relative 1e-5 is not a rounding bound: a
+//! pixel that sees the area light here receives ~25 000 nearly equal splats; with the f32 film of the first
+//! version their sums differed by 2e-4 between thread counts, with per-pass f32 buffers summed into an f64
+//! film by ~1e-6, and what bounds them is the count.) A different seed must change the image, or the test
+//! would be vacuous.
 mod common;
 
 use glam::{DVec3, Vec3};
