@@ -33,8 +33,9 @@ fn spp(kind: IntegratorKind) -> u32 {
 
 const BLOCKS: usize = 16;
 
-/// Floating-point floor of the comparison, relative: (a) the film sums each pixel's `spp` samples in f32, and
-/// every addition rounds by at most half an ulp of the running sum, so the mean may be off by spp · 2⁻²⁴;
+/// Floating-point floor of the comparison, relative: (a) the render sums a pixel's samples in f32 (within a
+/// pass, at most `spp` of them), and every addition rounds by at most half an ulp of the running sum, so the
+/// mean may be off by spp · 2⁻²⁴;
 /// (b) rays leave surfaces from origins offset by 256 ulps of their coordinates (Wächter and Binder), i.e.
 /// 2⁸ · 2⁻²³ = 2⁻¹⁵ relative, which perturbs every path's geometry by as much. Deviations below this are not
 /// evidence of bias. They matter here because on the analytic sphere the path tracer has (almost) zero
