@@ -1,0 +1,205 @@
+//! Ray throughput of the BVH wrapper (`veach::geometry::Accel`, an obvhs CWBVH) on a procedurally generated
+//! mesh of about one million triangles: a UV sphere with a bumpy, noise-like displacement.
+//!
+//! Three ray sets, all generated before timing:
+//! - `camera`: one primary ray through the centre of every pixel of a 512×512 pinhole camera (coherent);
+//! - `incoherent`: random origins inside the mesh bounds, uniformly random directions;
+//! - `occlusion`: `any_hit` on finite segments between two random points inside the bounds (shadow rays).
+//!
+//! Each set runs on a rayon pool of 1 and of 2 threads, the rays split into chunks of [`CHUNK`].
+//! Criterion reports rays/s (`Throughput::Elements` = rays per iteration).
+//!
+//! Run: `cargo bench --bench bvh` (filter with e.g. `cargo bench --bench bvh -- incoherent`).
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+use veach::camera::Camera;
+use veach::geometry::{Accel, Mesh};
+use veach::math::Ray;
+use veach::sampling::warp::square_to_uniform_sphere;
+use veach::sampling::Sampler;
+
+/// Rays per rayon task.
+const CHUNK: usize = 1024;
+/// Rays per set (the camera set is 512×512).
+const RAYS: usize = 512 * 512;
+/// Subdivisions of the UV sphere: 2·500·1000 − 2·1000 = 998,000 triangles.
+const N_THETA: u32 = 500;
+const N_PHI: u32 = 1000;
+
+/// A unit sphere displaced along its normal by a few octaves of product-of-sines "noise" (±5 %).
+fn bumpy_sphere() -> Mesh {
+    let mut m = Mesh::uv_sphere(Vec3::ZERO, 1.0, N_THETA, N_PHI);
+    for p in &mut m.positions {
+        let n = p.normalize_or_zero();
+        let mut h = 0.0;
+        let mut f = 3.0;
+        let mut a = 0.03;
+        for o in 0..4 {
+            let ph = o as f32 * 1.7;
+            h += a
+                * (f * n.x + ph).sin()
+                * (f * 1.3 * n.y + 2.0 * ph).sin()
+                * (f * 0.7 * n.z - ph).sin();
+            f *= 2.9;
+            a *= 0.5;
+        }
+        *p = n * (1.0 + h);
+    }
+    m.normals = None;
+    m
+}
+
+fn camera_rays() -> Vec<Ray> {
+    let side = (RAYS as f64).sqrt() as u32;
+    let cam = Camera::new(
+        Vec3::new(0.0, 0.3, 3.2),
+        Vec3::ZERO,
+        Vec3::Y,
+        40.0,
+        side,
+        side,
+        0.0,
+        1.0,
+    )
+    .expect("camera");
+    let mut rays = Vec::with_capacity(RAYS);
+    for y in 0..side {
+        for x in 0..side {
+            let r = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+            rays.push(cam.generate_ray(r, Vec2::splat(0.5)));
+        }
+    }
+    rays
+}
+
+fn point_in(s: &mut Sampler, lo: Vec3, hi: Vec3) -> Vec3 {
+    let u = Vec3::new(s.next_1d(), s.next_1d(), s.next_1d());
+    lo + (hi - lo) * u
+}
+
+fn incoherent_rays(lo: Vec3, hi: Vec3) -> Vec<Ray> {
+    let mut s = Sampler::new(1, 0, 0, 0);
+    (0..RAYS)
+        .map(|_| {
+            let o = point_in(&mut s, lo, hi);
+            let d = square_to_uniform_sphere(s.next_2d());
+            Ray::new(o, d, f32::INFINITY)
+        })
+        .collect()
+}
+
+fn shadow_rays(lo: Vec3, hi: Vec3) -> Vec<Ray> {
+    let mut s = Sampler::new(2, 0, 0, 0);
+    (0..RAYS)
+        .map(|_| {
+            let a = point_in(&mut s, lo, hi);
+            let b = point_in(&mut s, lo, hi);
+            let d = b - a;
+            let len = d.length();
+            Ray::new(a, d / len, len)
+        })
+        .collect()
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("rayon pool")
+}
+
+/// Closest hits of every ray: (hit count, sum of distances), so nothing can be optimized away.
+fn trace_closest(accel: &Accel, rays: &[Ray]) -> (usize, f64) {
+    rays.par_chunks(CHUNK)
+        .map(|c| {
+            let mut n = 0usize;
+            let mut t = 0.0f64;
+            for r in c {
+                if let Some(h) = accel.closest_hit(r) {
+                    n += 1;
+                    t += h.t as f64;
+                }
+            }
+            (n, t)
+        })
+        .reduce(|| (0, 0.0), |a, b| (a.0 + b.0, a.1 + b.1))
+}
+
+fn trace_any(accel: &Accel, rays: &[Ray]) -> usize {
+    rays.par_chunks(CHUNK)
+        .map(|c| c.iter().filter(|r| accel.any_hit(r)).count())
+        .sum()
+}
+
+fn bench_bvh(c: &mut Criterion) {
+    let mesh = bumpy_sphere();
+    let t0 = Instant::now();
+    let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
+    let build = t0.elapsed();
+    let b = accel.bounds();
+    eprintln!(
+        "bvh: {} triangles, CWBVH built in {:.2} s; bounds {:?} .. {:?}",
+        accel.triangle_count(),
+        build.as_secs_f64(),
+        b.min,
+        b.max
+    );
+    let sets = [
+        ("camera", camera_rays()),
+        ("incoherent", incoherent_rays(b.min, b.max)),
+    ];
+    let shadow = shadow_rays(b.min, b.max);
+    let pools = [(1usize, pool(1)), (2, pool(2))];
+
+    for (name, rays) in &sets {
+        let (hits, _) = pools[0].1.install(|| trace_closest(&accel, rays));
+        eprintln!(
+            "bvh: {name}: {} rays, {:.1} % hit",
+            rays.len(),
+            100.0 * hits as f64 / rays.len() as f64
+        );
+    }
+    let blocked = pools[0].1.install(|| trace_any(&accel, &shadow));
+    eprintln!(
+        "bvh: occlusion: {} segments, {:.1} % blocked",
+        shadow.len(),
+        100.0 * blocked as f64 / shadow.len() as f64
+    );
+
+    let mut g = c.benchmark_group("closest_hit");
+    g.throughput(Throughput::Elements(RAYS as u64));
+    for (name, rays) in &sets {
+        for (threads, p) in &pools {
+            g.bench_with_input(
+                BenchmarkId::new(*name, format!("{threads}t")),
+                rays,
+                |bch, rays| bch.iter(|| p.install(|| black_box(trace_closest(&accel, rays)))),
+            );
+        }
+    }
+    g.finish();
+
+    let mut g = c.benchmark_group("any_hit");
+    g.throughput(Throughput::Elements(RAYS as u64));
+    for (threads, p) in &pools {
+        g.bench_with_input(
+            BenchmarkId::new("occlusion", format!("{threads}t")),
+            &shadow,
+            |bch, rays| bch.iter(|| p.install(|| black_box(trace_any(&accel, rays)))),
+        );
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3));
+    targets = bench_bvh
+}
+criterion_main!(benches);
