@@ -9,12 +9,17 @@
 //! Each set runs on a rayon pool of 1 and of 2 threads, the rays split into chunks of [`CHUNK`].
 //! Criterion reports rays/s (`Throughput::Elements` = rays per iteration).
 //!
-//! Run: `cargo bench --bench bvh` (filter with e.g. `cargo bench --bench bvh -- incoherent`).
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+//! Run: `cargo bench --bench bvh` (filter with e.g. `cargo bench --bench bvh -- incoherent`); prefix
+//! `VEACH_BENCH_CLOCK=cpu` to measure process CPU time instead of wall time (see benches/common).
+#[macro_use]
+mod common;
+
+use criterion::measurement::Measurement;
+use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use veach::camera::Camera;
 use veach::geometry::{Accel, Mesh};
 use veach::math::Ray;
@@ -134,7 +139,7 @@ fn trace_any(accel: &Accel, rays: &[Ray]) -> usize {
         .sum()
 }
 
-fn bench_bvh(c: &mut Criterion) {
+fn bench_bvh<M: Measurement>(c: &mut Criterion<M>) {
     let mesh = bumpy_sphere();
     let t0 = Instant::now();
     let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
@@ -169,7 +174,7 @@ fn bench_bvh(c: &mut Criterion) {
         100.0 * blocked as f64 / shadow.len() as f64
     );
 
-    let mut g = c.benchmark_group("closest_hit");
+    let mut g = c.benchmark_group(common::group_name("closest_hit"));
     g.throughput(Throughput::Elements(RAYS as u64));
     for (name, rays) in &sets {
         for (threads, p) in &pools {
@@ -182,7 +187,7 @@ fn bench_bvh(c: &mut Criterion) {
     }
     g.finish();
 
-    let mut g = c.benchmark_group("any_hit");
+    let mut g = c.benchmark_group(common::group_name("any_hit"));
     g.throughput(Throughput::Elements(RAYS as u64));
     for (threads, p) in &pools {
         g.bench_with_input(
@@ -194,12 +199,4 @@ fn bench_bvh(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(3));
-    targets = bench_bvh
-}
-criterion_main!(benches);
+bench_main!(bench_bvh);

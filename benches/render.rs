@@ -9,12 +9,16 @@
 //!   `bdpt::weight_with_endpoint` does). Throughput is in weights per second; the number of weights per
 //!   camera sample is printed, so the share of BDPT time spent in MIS weights can be worked out.
 //!
-//! Run: `cargo bench --bench render` (filter with e.g. `cargo bench --bench render -- bdpt_mis`).
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+//! Run: `cargo bench --bench render` (filter with e.g. `cargo bench --bench render -- bdpt_mis`); prefix
+//! `VEACH_BENCH_CLOCK=cpu` to measure process CPU time instead of wall time (see benches/common).
+#[macro_use]
+mod common;
+
+use criterion::measurement::Measurement;
+use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::Vec2;
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Duration;
 use veach::integrators::bdpt::vertex::Vertex;
 use veach::integrators::bdpt::{connect, mis, subpath};
 use veach::integrators::{IntegratorKind, IntegratorSettings, ThreadState};
@@ -47,9 +51,9 @@ fn integrator(scene: &Scene, kind: IntegratorKind) -> IntegratorSettings {
     }
 }
 
-fn bench_render(c: &mut Criterion) {
+fn bench_render<M: Measurement>(c: &mut Criterion<M>) {
     let scene = cornell_box();
-    let mut g = c.benchmark_group("render");
+    let mut g = c.benchmark_group(common::group_name("render"));
     g.throughput(Throughput::Elements((RES * RES * SPP) as u64));
     for (name, kind) in [
         ("path", IntegratorKind::Path),
@@ -177,7 +181,7 @@ fn all_weights(
     sum
 }
 
-fn bench_mis(c: &mut Criterion) {
+fn bench_mis<M: Measurement>(c: &mut Criterion<M>) {
     let scene = cornell_box();
     let settings = integrator(&scene, IntegratorKind::Bdpt);
     let mut prepared = prepare(&scene, &settings);
@@ -193,7 +197,7 @@ fn bench_mis(c: &mut Criterion) {
         light_v as f64 / samples as f64
     );
     let mut scratch = mis::MisScratch::default();
-    let mut g = c.benchmark_group("bdpt_mis");
+    let mut g = c.benchmark_group(common::group_name("bdpt_mis"));
     g.throughput(Throughput::Elements(weights as u64));
     g.bench_function("weight", |b| {
         b.iter(|| {
@@ -208,12 +212,4 @@ fn bench_mis(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group! {
-    name = benches;
-    config = Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(3));
-    targets = bench_render, bench_mis
-}
-criterion_main!(benches);
+bench_main!(bench_render, bench_mis);
