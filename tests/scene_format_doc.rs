@@ -34,14 +34,14 @@ fn the_documented_example_is_the_example_scene_and_it_loads() {
         ),
         (32, 8, 7)
     );
-    assert_eq!(scene.materials.len(), 4);
-    assert_eq!(scene.shapes.len(), 6);
-    assert_eq!(scene.spheres.len(), 1);
+    assert_eq!(scene.materials.len(), 10);
+    assert_eq!(scene.shapes.len(), 11);
+    assert_eq!(scene.spheres.len(), 4);
     assert!((scene.spheres[0].radius - 0.6).abs() < 1e-6);
-    // floor 2 + wall 2 + box 12 + lamp 2 + panel 2
-    assert_eq!(scene.triangle_count(), 20);
-    // lamp 2 triangles + panel 2 triangles + the point light
-    assert_eq!(scene.lights.len(), 5);
+    // floor 2 + wall 2 + box 12 + mirror 2 + lamp 2 + panel 2 + pane 2
+    assert_eq!(scene.triangle_count(), 24);
+    // lamp 2 triangles + panel 2 triangles + point, spot, directional, environment
+    assert_eq!(scene.lights.len(), 8);
 
     let mut scene = scene;
     scene.camera = scene.camera.with_resolution(16, 12).unwrap();
