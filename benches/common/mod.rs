@@ -26,8 +26,12 @@ pub fn group_name(name: &str) -> String {
 }
 
 /// The shared settings; command-line arguments (e.g. `--sample-size`, `--measurement-time`) override them.
+/// No plots: veach enables plotters' `ab_glyph` text backend, which has no font registered in a bench
+/// process, so criterion's plotting would panic (`FontUnavailable`); the figures are in the console output
+/// and in `target/criterion/*/new/estimates.json`.
 pub fn config<M: Measurement>(c: Criterion<M>) -> Criterion<M> {
     c.sample_size(10)
+        .without_plots()
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(3))
         .configure_from_args()
