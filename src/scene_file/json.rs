@@ -650,11 +650,15 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 let c = xf.point(v3(center));
                 let sx = xf.vector(Vec3::X).length();
                 let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
-                let ortho = xf.vector(Vec3::X).dot(xf.vector(Vec3::Y)).abs() < 1e-4 * sx * sy;
+                // all three image axes mutually perpendicular (no shear)
+                let (ex, ey, ez) = (xf.vector(Vec3::X), xf.vector(Vec3::Y), xf.vector(Vec3::Z));
+                let ortho = ex.dot(ey).abs() < 1e-4 * sx * sy
+                    && ex.dot(ez).abs() < 1e-4 * sx * sz
+                    && ey.dot(ez).abs() < 1e-4 * sy * sz;
                 if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
                     return Err(ctx.err(
                         &format!("{path}.transform"),
-                        "a sphere's transform must scale uniformly",
+                        "a sphere's transform must be a similarity (rotation, uniform scale, translation)",
                     ));
                 }
                 b.sphere(
@@ -988,4 +992,39 @@ fn material(
         kind,
         two_sided,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene_with_sphere_transform(t: &str) -> String {
+        format!(
+            r#"{{"camera": {{"position": [0,0,5], "look_at": [0,0,0], "fov": 40, "resolution": [4,4]}},
+               "materials": {{"m": {{"type": "diffuse", "albedo": [0.5,0.5,0.5]}}}},
+               "shapes": [{{"type": "sphere", "center": [0,0,0], "radius": 1, "material": "m", "transform": {t}}}]}}"#
+        )
+    }
+
+    #[test]
+    fn sphere_transforms_must_be_similarities() {
+        let p = Path::new("s.json");
+        let ok = scene_with_sphere_transform(
+            r#"[{"rotate": {"axis": [1,1,0], "angle": 30}}, {"scale": 2}, {"translate": [1,2,3]}]"#,
+        );
+        let (scene, _) = load_str(&ok, p).unwrap();
+        assert!((scene.spheres[0].radius - 2.0).abs() < 1e-5);
+        assert!((scene.spheres[0].center - Vec3::new(1.0, 2.0, 3.0)).length() < 1e-5);
+        // Z maps to (0.6, 0, 0.8): every axis keeps unit length and X ⟂ Y, but X and Z are not perpendicular
+        let shear = scene_with_sphere_transform(
+            r#"[{"matrix": [1,0,0.6,0, 0,1,0,0, 0,0,0.8,0, 0,0,0,1]}]"#,
+        );
+        let e = load_str(&shear, p)
+            .err()
+            .expect("a sheared sphere is refused");
+        assert_eq!(e.path, "shapes[0].transform");
+        assert!(e.message.contains("similarity"), "{}", e.message);
+        let stretch = scene_with_sphere_transform(r#"[{"scale": [1, 2, 1]}]"#);
+        assert!(load_str(&stretch, p).is_err());
+    }
 }
