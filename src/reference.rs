@@ -316,7 +316,7 @@ impl Reference {
         let (first_path, first) = parts.first().ok_or_else(|| anyhow!("nothing to merge"))?;
         let mut out = first.clone();
         out.extra.clear();
-        for (p, r) in &parts[1..] {
+        for (i, (p, r)) in parts.iter().enumerate().skip(1) {
             let (a, b) = (&first.identity, &r.identity);
             let fields: [(&str, String, String); 7] = [
                 ("scene", a.scene_hash.clone(), b.scene_hash.clone()),
@@ -344,10 +344,19 @@ impl Reference {
                     );
                 }
             }
-            out.ranges = out
-                .ranges
-                .union(&r.ranges)
-                .map_err(|e| anyhow!("{}: {e} (parts must cover disjoint samples)", p.display()))?;
+            out.ranges = out.ranges.union(&r.ranges).map_err(|e| {
+                // name the earlier parts it collides with, not only the one that revealed the overlap
+                let with: Vec<String> = parts[..i]
+                    .iter()
+                    .filter(|(_, q)| q.ranges.union(&r.ranges).is_err())
+                    .map(|(q, _)| q.display().to_string())
+                    .collect();
+                anyhow!(
+                    "{} overlaps {}: {e} (parts must cover disjoint samples)",
+                    p.display(),
+                    with.join(", ")
+                )
+            })?;
             out.film.merge(&r.film);
             out.render_time += r.render_time;
         }
