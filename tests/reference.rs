@@ -457,3 +457,751 @@ fn cli_merge_of_bdpt_halves_equals_whole_within_float_rounding() {
     // as for path, plus the per-thread f32 splat sums (tens of additions per pixel and pass)
     cli_merge_matches_whole(dir.path(), "bdpt", 1e-5);
 }
+
+// ---------------------------------------------------------------------------------------------------------
+// 2. checkpoint, interruption, resume
+
+fn next_sample(cp: &Path) -> u64 {
+    meta(&exr(cp), "veach.next_sample").parse().unwrap()
+}
+
+#[test]
+fn killed_and_resumed_reference_equals_the_uninterrupted_one() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = scene_file("point-caustic.json");
+    // 12288 spp of 768 pixels: 16 passes of 768 spp, ~5 s of CPU time
+    const SPP: u64 = 12288;
+    let spp = SPP.to_string();
+    let (out, cp, full) = (d.join("ref.exr"), d.join("cp.exr"), d.join("full.exr"));
+    let base = [
+        "reference",
+        s(&sc),
+        "--resolution",
+        "32x24",
+        "--integrator",
+        "path",
+        "-q",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        base.iter()
+            .chain(extra)
+            .map(|a| a.to_string())
+            .collect::<Vec<_>>()
+    };
+    let resumable = with(&[
+        "--spp",
+        &spp,
+        "-o",
+        s(&out),
+        "--checkpoint",
+        s(&cp),
+        "--checkpoint-interval",
+        "1",
+    ]);
+    let spawn = |args: &[String]| {
+        Command::new(env!("CARGO_BIN_EXE_veach"))
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("cannot start veach")
+    };
+
+    // first run: SIGINT once the periodic checkpoint shows progress
+    let mut child = spawn(&resumable);
+    wait_until(&mut child, "the first checkpoint", |_| cp.exists());
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(130), "SIGINT: {}\n{err}", o.status);
+    assert!(err.contains("checkpoint written to"), "{err}");
+    assert!(cp.exists() && !out.exists());
+    let c = exr(&cp);
+    let n1 = next_sample(&cp);
+    let pass: u64 = meta(&c, "veach.pass_spp").parse().unwrap();
+    assert!(
+        n1 > 0 && n1 < SPP && n1.is_multiple_of(pass),
+        "the checkpoint stops at sample {n1} (passes of {pass})"
+    );
+    assert_eq!(meta(&c, "veach.sample_range"), format!("0..{n1}"));
+    assert_eq!(meta(&c, "veach.target_end"), spp);
+    assert_eq!(layer(&c, "acc.count")[0].x as u64, n1);
+
+    // a checkpoint is not a finished part: merge refuses it
+    run_refused(
+        &["merge", s(&cp), s(&cp), "-o", s(&d.join("m.exr"))],
+        &[s(&cp), "unfinished checkpoint"],
+    );
+    // another render's command refuses the checkpoint and leaves it alone
+    let cp_bytes = std::fs::read(&cp).unwrap();
+    for (extra, why) in [
+        (&["--spp", &spp, "--seed", "7"][..], "another render"),
+        (&["--spp", &spp, "--max-depth", "3"][..], "another render"),
+        (&["--spp", "24576"][..], "not 0..24576"),
+        (&["--sample-range", "0..8192"][..], "not 0..8192"),
+    ] {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend(extra);
+        args.extend(["-o", s(&out), "--checkpoint", s(&cp)]);
+        run_refused(&args, &[s(&cp), why]);
+        assert_eq!(
+            std::fs::read(&cp).unwrap(),
+            cp_bytes,
+            "a refused run changed the checkpoint"
+        );
+        assert!(!out.exists());
+    }
+    for (flag, value) in [("--integrator", "bdpt"), ("--resolution", "16x12")] {
+        let mut args: Vec<String> = resumable.clone();
+        let i = args.iter().position(|a| a == flag).unwrap();
+        args[i + 1] = value.into();
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        run_refused(&args, &[s(&cp), "another render"]);
+        assert_eq!(std::fs::read(&cp).unwrap(), cp_bytes);
+        assert!(!out.exists());
+    }
+
+    // second run: resumes, then SIGTERM
+    let mut child = spawn(&resumable);
+    let pid = child.id();
+    wait_until(&mut child, "the resumed render to get going", |_| {
+        cpu_seconds(pid) >= 0.3
+    });
+    signal(&child, "TERM");
+    let o = child.wait_with_output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(130), "SIGTERM: {}\n{err}", o.status);
+    assert!(
+        err.contains(&format!("resuming from {} at sample {n1}", cp.display())),
+        "{err}"
+    );
+    assert!(cp.exists() && !out.exists());
+    let n2 = next_sample(&cp);
+    assert!(
+        n2 >= n1 && n2 < SPP,
+        "second checkpoint at {n2}, first at {n1}"
+    );
+
+    // third run: finishes
+    let args: Vec<&str> = resumable.iter().map(String::as_str).collect();
+    let err = stderr_of(&run_ok(&args));
+    assert!(err.contains(&format!("at sample {n2}")), "{err}");
+    assert!(!cp.exists(), "the checkpoint outlived the finished render");
+
+    // the same command without interruptions
+    let mut args: Vec<&str> = base.to_vec();
+    args.extend(["--spp", &spp, "-o", s(&full)]);
+    run_ok(&args);
+
+    let (r, f) = (exr(&out), exr(&full));
+    for key in [
+        "veach.sample_range",
+        "veach.spp",
+        "veach.batches",
+        "veach.batch_samples",
+        "veach.pass_spp",
+        "veach.light_paths",
+    ] {
+        assert_eq!(meta(&r, key), meta(&f, key), "{key}");
+    }
+    assert!(r.meta("veach.next_sample").is_none());
+    // path tracing: every pass is the same computation, so the image is bit for bit the same
+    for name in ["", "acc.sum.hi", "acc.sum.lo", "acc.count"] {
+        let (a, b) = (layer(&r, name), layer(&f, name));
+        let same = a
+            .iter()
+            .zip(b)
+            .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits));
+        assert!(
+            same,
+            "layer '{name}' of the resumed render differs from the uninterrupted one"
+        );
+    }
+    // the squares of the batch means went through the checkpoint's hi + lo pairs (~48 bits)
+    let (rv, i) = max_rel_diff(&f64s(layer(&r, "variance")), &f64s(layer(&f, "variance")));
+    assert!(rv <= 1e-6, "the variance differs by {rv:.3e} at pixel {i}");
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// 6. an interrupted `veach render` writes what it has
+
+/// A diffuse floor under a point light seen from above: direct light only, so every pixel is known to a
+/// fraction of a percent after a few hundred samples.
+const LIT_FLOOR: &str = r#"{
+ "camera": {"position": [0, 3, 0], "look_at": [0, 0, 0], "up": [0, 0, -1], "fov": 50, "resolution": [64, 48]},
+ "render": {"integrator": "path", "spp": 16, "max_depth": 4, "seed": 0},
+ "materials": {"floor": {"type": "diffuse", "albedo": [0.8, 0.6, 0.4]}},
+ "shapes": [{"type": "quad", "name": "floor", "corner": [-20, 0, 20], "edge_u": [40, 0, 0],
+             "edge_v": [0, 0, -40], "material": "floor"}],
+ "lights": [{"type": "point", "position": [0.5, 1.5, 0.3], "intensity": [4, 4, 4]}]
+}"#;
+
+fn spp_range(img: &ExrImage) -> (u32, u32) {
+    let v = meta(img, "veach.spp");
+    match v.split_once('-') {
+        Some((a, b)) => (a.parse().unwrap(), b.parse().unwrap()),
+        None => (v.parse().unwrap(), v.parse().unwrap()),
+    }
+}
+
+#[test]
+fn interrupted_render_writes_the_partial_image_normalized_by_its_samples() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = d.join("lit-floor.json");
+    std::fs::write(&sc, LIT_FLOOR).unwrap();
+    let (part, full) = (d.join("part.exr"), d.join("full.exr"));
+    // 8192 spp of 3072 pixels in passes of 341 spp: ~7 s of CPU time; interrupted after ~1 s of it
+    let mut child = Command::new(env!("CARGO_BIN_EXE_veach"))
+        .args(["render", s(&sc), "--spp", "8192", "-q", "-o", s(&part)])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    wait_until(&mut child, "a few passes", |_| cpu_seconds(pid) >= 1.2);
+    signal(&child, "INT");
+    let o = child.wait_with_output().unwrap();
+    let err = stderr_of(&o);
+    assert_eq!(o.status.code(), Some(130), "{}\n{err}", o.status);
+    assert!(err.contains("PARTIAL (interrupted)"), "{err}");
+    assert!(
+        part.exists() && part.with_extension("png").exists(),
+        "{err}"
+    );
+    let p = exr(&part);
+    assert_eq!(meta(&p, "veach.partial"), "true");
+    let (lo, hi) = spp_range(&p);
+    assert!(
+        lo >= 1 && hi < 8192,
+        "the interrupted render holds {lo}-{hi} spp"
+    );
+
+    run_ok(&["render", s(&sc), "--spp", "256", "-q", "-o", s(&full)]);
+    let f = exr(&full);
+    assert_eq!(meta(&f, "veach.partial"), "false");
+    assert_eq!(meta(&f, "veach.spp"), "256");
+    // every pixel is its own mean: pixels of the unfinished pass hold one pass more than the others, and a
+    // division by the requested (or any other) sample count would be off by a pass (≥ 5 %) or more; the noise
+    // here is ~0.1 %
+    let (a, b) = (layer(&p, ""), layer(&f, ""));
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        for c in 0..3 {
+            assert!(
+                y[c] > 0.0 && ((x[c] - y[c]) / y[c]).abs() < 0.02,
+                "pixel {i}: the partial render gives {x}, the complete one {y} ({lo}-{hi} spp)"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// 3. metrics by hand
+
+fn write_rgb(path: &Path, w: u32, h: u32, px: &[Rgb]) {
+    write_exr(
+        path,
+        w,
+        h,
+        &[ExrLayer {
+            name: "",
+            pixels: px,
+        }],
+        &[],
+    )
+    .unwrap();
+}
+
+fn read_png(path: &Path) -> (u32, u32, Vec<u8>) {
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf)
+}
+
+#[test]
+fn diff_metrics_equal_hand_computed_values() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let (pa, pb, map) = (
+        dir.path().join("a.exr"),
+        dir.path().join("b.exr"),
+        dir.path().join("map.png"),
+    );
+    // reference b + 0.01 is 1, 0.1, 2 | 0.01, 0.5, 1 | 0.51 ×3
+    let b = [
+        Rgb::new(0.99, 0.09, 1.99),
+        Rgb::new(0.0, 0.49, 0.99),
+        Rgb::splat(0.5),
+    ];
+    let a = [
+        Rgb::new(1.49, 0.09, 0.99),
+        Rgb::new(0.1, 0.49, 0.79),
+        Rgb::splat(0.5),
+    ];
+    write_rgb(&pa, 3, 1, &a);
+    write_rgb(&pb, 3, 1, &b);
+    let o = run_ok(&["diff", s(&pa), s(&pb), "--json", "-o", s(&map)]);
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).expect("diff --json prints JSON");
+    // errors: 0.5, 0, −1 | 0.1, 0, −0.2 | 0, 0, 0 over 9 values
+    let expected = [
+        ("mse", (0.25 + 1.0 + 0.01 + 0.04) / 9.0),
+        // 0.25/1² + 1/2² + 0.01/0.01² + 0.04/1²
+        ("rel_mse", (0.25 + 0.25 + 100.0 + 0.04) / 9.0),
+        ("mae", (0.5 + 1.0 + 0.1 + 0.2) / 9.0),
+        (
+            "mean_a",
+            (1.49 + 0.09 + 0.99 + 0.1 + 0.49 + 0.79 + 1.5) / 9.0,
+        ),
+        ("mean_b", (0.99 + 0.09 + 1.99 + 0.49 + 0.99 + 1.5) / 9.0),
+    ];
+    for (k, want) in expected {
+        let got = m[k].as_f64().unwrap_or_else(|| panic!("no {k} in {m}"));
+        // the inputs are f32: a few 1e-8 relative
+        assert!(
+            (got - want).abs() <= 1e-6 * want.abs(),
+            "{k}: {got} vs {want} by hand"
+        );
+    }
+    // the metric is not symmetric: the reference is the second image
+    let o = run_ok(&["diff", s(&pb), s(&pa), "--json"]);
+    let m2: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rel_swapped = (0.25 / 1.5f64.powi(2)
+        + 1.0 / 1.0f64.powi(2)
+        + 0.01 / 0.11f64.powi(2)
+        + 0.04 / 0.8f64.powi(2))
+        / 9.0;
+    let got = m2["rel_mse"].as_f64().unwrap();
+    assert!(
+        (got - rel_swapped).abs() <= 1e-6 * rel_swapped,
+        "{got} vs {rel_swapped}"
+    );
+    assert_eq!(m2["mse"], m["mse"]);
+
+    // the false-colour map: per-pixel relative error (1/6, 33.35, 0) on a log scale 1e-4 … 10
+    let (w, h, px) = read_png(&map);
+    assert_eq!((w, h), (3, 1));
+    let rgb = |i: usize| [px[3 * i] as i32, px[3 * i + 1] as i32, px[3 * i + 2] as i32];
+    let near = |got: [i32; 3], want: [i32; 3]| (0..3).all(|c| (got[c] - want[c]).abs() <= 1);
+    // zero error: the darkest stop (sRGB 0.0015, 0.0005, 0.0139); above 10: the brightest (0.9884, 0.9984, 0.6449)
+    assert!(near(rgb(2), [0, 0, 4]), "{:?}", rgb(2));
+    assert!(near(rgb(1), [252, 255, 164]), "{:?}", rgb(1));
+    // 1/6 sits at t = ln(1/6 / 1e-4) / ln(1e5) = 0.644: between the 3rd and 4th stops
+    // (0.5783, 0.1480, 0.4044) · 0.4225 + (0.8650, 0.3168, 0.2261) · 0.5775 = (0.744, 0.246, 0.301)
+    assert!(near(rgb(0), [190, 63, 77]), "{:?}", rgb(0));
+
+    // images of different sizes are refused
+    let pc = dir.path().join("c.exr");
+    write_rgb(&pc, 1, 3, &a);
+    run_refused(&["diff", s(&pa), s(&pc)], &[s(&pa), s(&pc), "3x1", "1x3"]);
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// 4. compare
+
+#[test]
+fn compare_writes_every_promised_file_and_refuses_foreign_references() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = scene_file("point-caustic.json");
+    let refp = d.join("ref.exr");
+    run_ok(&[
+        "reference",
+        s(&sc),
+        "--spp",
+        "64",
+        "--resolution",
+        "16x12",
+        "-o",
+        s(&refp),
+        "-q",
+    ]);
+    let out = d.join("cmp");
+    run_ok(&[
+        "compare",
+        s(&sc),
+        "--reference",
+        s(&refp),
+        "--integrators",
+        "path,bdpt,light",
+        "--spp",
+        "8",
+        "--steps",
+        "3",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for k in [
+        "scene",
+        "reference",
+        "resolution",
+        "mode",
+        "budget",
+        "scene_load_time_s",
+        "seed",
+        "metric",
+        "integrators",
+    ] {
+        assert!(report.get(k).is_some(), "report.json lacks {k}: {report}");
+    }
+    assert_eq!(report["resolution"], serde_json::json!([16, 12]));
+    assert_eq!(report["mode"], "equal-spp");
+    assert_eq!(report["budget"], serde_json::json!({"spp": 8}));
+    assert_eq!(report["reference"], s(&refp));
+    let reference = exr(&refp);
+    assert_ne!(
+        report["seed"].as_u64().unwrap(),
+        meta(&reference, "veach.seed").parse::<u64>().unwrap(),
+        "compare reused the reference's seed"
+    );
+    let list = report["integrators"].as_array().unwrap();
+    let names: Vec<&str> = list
+        .iter()
+        .map(|r| r["integrator"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["path", "bdpt", "light"]);
+    let csv = std::fs::read_to_string(out.join("report.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(
+        rows.next(),
+        Some("integrator,step,time_s,spp,mse,rel_mse,efficiency")
+    );
+    let rows: Vec<Vec<&str>> = rows.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 9, "{csv}");
+    for r in list {
+        let name = r["integrator"].as_str().unwrap();
+        for k in [
+            "steps",
+            "rays",
+            "final_image",
+            "error_map",
+            "efficiency_ratio_to_path",
+        ] {
+            assert!(r.get(k).is_some(), "{name} lacks {k}: {r}");
+        }
+        assert!(r["rays"].as_u64().unwrap() > 0);
+        let steps = r["steps"].as_array().unwrap();
+        let spps: Vec<u64> = steps.iter().map(|s| s["spp"].as_u64().unwrap()).collect();
+        assert_eq!(spps, [2, 4, 8], "{name}: the budgets 8/4, 8/2, 8");
+        for (i, st) in steps.iter().enumerate() {
+            for k in [
+                "time_s",
+                "spp",
+                "mse",
+                "rel_mse",
+                "mae",
+                "mean_a",
+                "mean_b",
+                "efficiency",
+            ] {
+                assert!(st[k].is_number(), "{name} step {i} lacks {k}: {st}");
+            }
+            let row = rows
+                .iter()
+                .find(|r| r[0] == name && r[1] == i.to_string())
+                .unwrap_or_else(|| panic!("report.csv has no row {name},{i}"));
+            assert_eq!(row[3], st["spp"].to_string());
+            let rel: f64 = row[5].parse().unwrap();
+            let want = st["rel_mse"].as_f64().unwrap();
+            assert!(
+                (rel - want).abs() <= 1e-6 * want,
+                "{name},{i}: {rel} vs {want}"
+            );
+            let t = st["time_s"].as_f64().unwrap();
+            let eff = st["efficiency"].as_f64().unwrap();
+            assert!(
+                (eff * want * t - 1.0).abs() < 1e-9,
+                "efficiency = 1 / (relMSE · time)"
+            );
+        }
+        // the files named in the report
+        assert_eq!(r["final_image"], format!("{name}.exr"));
+        assert_eq!(r["error_map"], format!("error-{name}.png"));
+        let img = exr(&out.join(format!("{name}.exr")));
+        assert_eq!((img.width, img.height), (16, 12));
+        assert_eq!(meta(&img, "veach.integrator"), name);
+        assert_eq!(read_png(&out.join(format!("{name}.png"))).0, 16);
+        let (w, h, _) = read_png(&out.join(format!("error-{name}.png")));
+        assert_eq!((w, h), (16, 12));
+        // the last step measures the image written
+        let m = veach::metrics::compare(layer(&img, ""), layer(&reference, ""), None);
+        let last = steps.last().unwrap();
+        assert!(
+            (m.rel_mse - last["rel_mse"].as_f64().unwrap()).abs() <= 1e-12 * m.rel_mse,
+            "{name}: the final image's relMSE is {} but the report says {}",
+            m.rel_mse,
+            last["rel_mse"]
+        );
+    }
+    assert_eq!(list[0]["efficiency_ratio_to_path"], 1.0);
+    let svg = std::fs::read_to_string(out.join("convergence.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("path") && svg.contains("bdpt"));
+    let (w, h, _) = read_png(&out.join("convergence.png"));
+    assert!(w > 100 && h > 100);
+
+    // refusals: another resolution, another scene, not a reference; nothing written
+    let never = d.join("never");
+    let cmp = |reference: &Path, scene: &Path, extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "compare",
+            s(scene),
+            "--reference",
+            s(reference),
+            "--spp",
+            "4",
+            "--out",
+            s(&never),
+            "-q",
+        ]
+        .iter()
+        .map(|a| a.to_string())
+        .collect();
+        v.extend(extra.iter().map(|a| a.to_string()));
+        v
+    };
+    let refused = |args: Vec<String>, must: &[&str]| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        run_refused(&args, must);
+        assert!(
+            !never.exists(),
+            "a refused compare created {}",
+            never.display()
+        );
+    };
+    refused(
+        cmp(&refp, &sc, &["--resolution", "32x24"]),
+        &[s(&refp), "16x12", "32x24"],
+    );
+    let other = other_scene(d);
+    refused(
+        cmp(&refp, &other, &[]),
+        &[s(&refp), s(&other), "another scene"],
+    );
+    let plain = d.join("plain.exr");
+    write_rgb(&plain, 16, 12, layer(&reference, ""));
+    refused(cmp(&plain, &sc, &[]), &[s(&plain), "not a veach reference"]);
+    // a plain image is accepted on request, but still only at its own resolution
+    refused(
+        cmp(&plain, &sc, &["--any-reference"]),
+        &[s(&plain), "16x12", "256x192"],
+    );
+}
+
+#[test]
+fn bdpt_is_more_efficient_than_path_on_the_point_light_caustic() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = scene_file("point-caustic.json");
+    let refp = d.join("ref.exr");
+    run_ok(&[
+        "reference",
+        s(&sc),
+        "--spp",
+        "1024",
+        "--resolution",
+        "48x36",
+        "--integrator",
+        "bdpt",
+        "-o",
+        s(&refp),
+        "-q",
+    ]);
+    let out = d.join("cmp");
+    run_ok(&[
+        "compare",
+        s(&sc),
+        "--reference",
+        s(&refp),
+        "--integrators",
+        "path,bdpt",
+        "--time",
+        "1.5",
+        "--steps",
+        "2",
+        "--out",
+        s(&out),
+        "-q",
+    ]);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["mode"], "equal-time");
+    let list = report["integrators"].as_array().unwrap();
+    let bdpt = list.iter().find(|r| r["integrator"] == "bdpt").unwrap();
+    let ratio = bdpt["efficiency_ratio_to_path"].as_f64().unwrap();
+    // the path tracer cannot reach the point light through the glass (the caustic is missing, an error that
+    // time does not reduce); BDPT's light tracing renders it: several-fold, robust to a busy machine
+    assert!(
+        ratio > 1.0,
+        "bdpt is {ratio:.2}x as efficient as path on the point-light caustic: {report}"
+    );
+    for r in list {
+        let t = r["steps"].as_array().unwrap().last().unwrap()["time_s"]
+            .as_f64()
+            .unwrap();
+        assert!(
+            (1.0..3.0).contains(&t),
+            "{}: rendered {t} s of a 1.5 s budget",
+            r["integrator"]
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// 5. error bars against the spread of independent renders
+
+/// Σ_i w_i (obs_i − est_i) and Σ_i w_i est_i over the pixels of `pixels` (and channels), from the renders
+/// `keep`: est is the mean of the renders' variance estimates, obs the sample variance of their images.
+fn weighted_spread(
+    imgs: &[Vec<Rgb>],
+    vars: &[Vec<Rgb>],
+    weight: &[f64],
+    pixels: &[usize],
+    keep: &[usize],
+) -> (f64, f64) {
+    let n = keep.len() as f64;
+    let (mut d, mut e) = (0.0, 0.0);
+    for &i in pixels {
+        for c in 0..3 {
+            let est = keep.iter().map(|&k| vars[k][i][c] as f64).sum::<f64>() / n;
+            let mean = keep.iter().map(|&k| imgs[k][i][c] as f64).sum::<f64>() / n;
+            let obs = keep
+                .iter()
+                .map(|&k| (imgs[k][i][c] as f64 - mean).powi(2))
+                .sum::<f64>()
+                / (n - 1.0);
+            d += weight[i] * (obs - est);
+            e += weight[i] * est;
+        }
+    }
+    (d, e)
+}
+
+/// Renders `seeds` independent films (different seeds) and checks, over the whole image and over each
+/// quadrant, that the per-pixel variance estimates (batch means) agree with the sample variance of the
+/// images across the renders. Both are unbiased estimates of each pixel's Var, so D = Σ_i w_i (obs_i − est_i)
+/// has mean 0 for any weights fixed in advance. The weights 1 / v_i, with v_i the variance estimated by 4
+/// more renders of other seeds, give every pixel a similar say (a few bright, noisy pixels would otherwise
+/// decide); the standard error of D comes from a jackknife over the renders, which holds however the pixels
+/// are correlated (splats of one light path land in many pixels) and however heavy their tails.
+/// Many renders of few samples (16 batches of one sample) make the test sharp: the sample variance of S
+/// images is the noisier side (relative error √(2 / (S − 1)) per pixel). With the renders below the
+/// standard error is about 1 %, so an estimate off by the batch normalization (P instead of P − 1: 6.7 %)
+/// fails by ≥ 6 standard errors, one that leaves the splats out of the batches by dozens.
+fn variance_matches_spread(scene: &Scene, kind: IntegratorKind, seeds: u64, spp: u32, pass: u32) {
+    let render_all = |n: u64, base: u64| -> (Vec<Vec<Rgb>>, Vec<Vec<Rgb>>) {
+        let films: Vec<Film> = (0..n)
+            .map(|k| render_range(scene, kind, 0, spp, pass, base + 17 * k))
+            .collect();
+        assert!(films.iter().all(|f| f.batches == spp / pass));
+        (
+            films.iter().map(Film::image).collect(),
+            films.iter().map(Film::variance_of_mean).collect(),
+        )
+    };
+    let (imgs, vars) = render_all(seeds, 1000);
+    let (_, pilot) = render_all(4, 900_001);
+    let npix = imgs[0].len();
+    let weight: Vec<f64> = (0..npix)
+        .map(|i| {
+            let v = (0..4)
+                .map(|k| pilot[k][i].element_sum() as f64)
+                .sum::<f64>();
+            if v > 0.0 {
+                1.0 / v
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let (w, h) = (scene.camera.width as usize, scene.camera.height as usize);
+    let all: Vec<usize> = (0..npix).collect();
+    let regions: Vec<(&str, Vec<usize>)> = vec![
+        ("image", all.clone()),
+        (
+            "top left",
+            all.iter()
+                .copied()
+                .filter(|i| i % w < w / 2 && i / w < h / 2)
+                .collect(),
+        ),
+        (
+            "top right",
+            all.iter()
+                .copied()
+                .filter(|i| i % w >= w / 2 && i / w < h / 2)
+                .collect(),
+        ),
+        (
+            "bottom left",
+            all.iter()
+                .copied()
+                .filter(|i| i % w < w / 2 && i / w >= h / 2)
+                .collect(),
+        ),
+        (
+            "bottom right",
+            all.iter()
+                .copied()
+                .filter(|i| i % w >= w / 2 && i / w >= h / 2)
+                .collect(),
+        ),
+    ];
+    let renders: Vec<usize> = (0..seeds as usize).collect();
+    for (region, pixels) in &regions {
+        let (d, e) = weighted_spread(&imgs, &vars, &weight, pixels, &renders);
+        assert!(e > 0.0, "{kind:?} {region}: no variance estimated");
+        let jack: Vec<f64> = renders
+            .iter()
+            .map(|&k| {
+                let keep: Vec<usize> = renders.iter().copied().filter(|&j| j != k).collect();
+                weighted_spread(&imgs, &vars, &weight, pixels, &keep).0
+            })
+            .collect();
+        let s = seeds as f64;
+        let jm = jack.iter().sum::<f64>() / s;
+        let se = ((s - 1.0) / s * jack.iter().map(|x| (x - jm).powi(2)).sum::<f64>()).sqrt();
+        let (ratio, rel_se) = (1.0 + d / e, se / e);
+        eprintln!("{kind:?} {region}: spread / estimate = {ratio:.3} ± {rel_se:.3}");
+        assert!(
+            d.abs() <= 4.0 * se,
+            "{kind:?} {region}: {seeds} renders spread {ratio:.3} times as much as their error bars say \
+             (± {rel_se:.3}: {:.1} standard errors)",
+            d.abs() / se
+        );
+        if *region == "image" {
+            assert!(
+                rel_se <= 0.015,
+                "{kind:?}: too few pixels or renders for a sharp test (± {rel_se:.3})"
+            );
+        }
+    }
+}
+
+#[test]
+fn error_bars_match_the_spread_of_independent_path_renders() {
+    let _g = serial();
+    let scene = common::scenes::small_cornell(24, true, true);
+    variance_matches_spread(&scene, IntegratorKind::Path, 64, 16, 1);
+}
+
+#[test]
+fn error_bars_match_the_spread_of_independent_bdpt_and_light_renders() {
+    let _g = serial();
+    // splats land anywhere on the film: they must enter each batch's estimate
+    let scene = common::scenes::small_cornell(24, true, true);
+    variance_matches_spread(&scene, IntegratorKind::Bdpt, 32, 16, 1);
+    variance_matches_spread(&scene, IntegratorKind::Light, 64, 16, 1);
+}
