@@ -99,6 +99,31 @@ pub struct RenderIdentity {
     pub seed: u64,
 }
 
+impl RenderIdentity {
+    /// The settings in which `other` differs from `self`, as (name, self's value, other's value). The scene is
+    /// compared by its hash: the same file may be spelled differently on another machine or in another folder.
+    pub fn differences(&self, other: &RenderIdentity) -> Vec<(&'static str, String, String)> {
+        let res = |r: (u32, u32)| format!("{}x{}", r.0, r.1);
+        let (a, b) = (self, other);
+        [
+            ("scene", a.scene_hash.clone(), b.scene_hash.clone()),
+            ("resolution", res(a.resolution), res(b.resolution)),
+            ("integrator", a.integrator.clone(), b.integrator.clone()),
+            ("mis", a.mis.clone(), b.mis.clone()),
+            (
+                "max_depth",
+                a.max_depth.to_string(),
+                b.max_depth.to_string(),
+            ),
+            ("rr_depth", a.rr_depth.to_string(), b.rr_depth.to_string()),
+            ("seed", a.seed.to_string(), b.seed.to_string()),
+        ]
+        .into_iter()
+        .filter(|(_, x, y)| x != y)
+        .collect()
+    }
+}
+
 /// A reference: film, identity, sample ranges and bookkeeping.
 #[derive(Clone, Debug)]
 pub struct Reference {
@@ -317,32 +342,12 @@ impl Reference {
         let mut out = first.clone();
         out.extra.clear();
         for (i, (p, r)) in parts.iter().enumerate().skip(1) {
-            let (a, b) = (&first.identity, &r.identity);
-            let fields: [(&str, String, String); 7] = [
-                ("scene", a.scene_hash.clone(), b.scene_hash.clone()),
-                (
-                    "resolution",
-                    format!("{:?}", a.resolution),
-                    format!("{:?}", b.resolution),
-                ),
-                ("integrator", a.integrator.clone(), b.integrator.clone()),
-                ("mis", a.mis.clone(), b.mis.clone()),
-                (
-                    "max_depth",
-                    a.max_depth.to_string(),
-                    b.max_depth.to_string(),
-                ),
-                ("rr_depth", a.rr_depth.to_string(), b.rr_depth.to_string()),
-                ("seed", a.seed.to_string(), b.seed.to_string()),
-            ];
-            for (what, x, y) in fields {
-                if x != y {
-                    bail!(
-                        "{} and {} differ in {what} ({x} vs {y}): they are not parts of one render",
-                        first_path.display(),
-                        p.display()
-                    );
-                }
+            if let Some((what, x, y)) = first.identity.differences(&r.identity).into_iter().next() {
+                bail!(
+                    "{} and {} differ in {what} ({x} vs {y}): they are not parts of one render",
+                    first_path.display(),
+                    p.display()
+                );
             }
             out.ranges = out.ranges.union(&r.ranges).map_err(|e| {
                 // name the earlier parts it collides with, not only the one that revealed the overlap

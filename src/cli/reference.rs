@@ -106,12 +106,17 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
         if cp.exists() {
             let r = Reference::load(cp)
                 .with_context(|| format!("{}: cannot resume from this checkpoint", cp.display()))?;
-            if r.identity != identity {
+            let differ: Vec<String> = r
+                .identity
+                .differences(&identity)
+                .into_iter()
+                .map(|(what, x, y)| format!("{what} ({x} vs {y})"))
+                .collect();
+            if !differ.is_empty() {
                 bail!(
-                    "{}: the checkpoint belongs to another render ({:?}), not this one ({:?}); remove it or pick another --checkpoint",
+                    "{}: the checkpoint belongs to another render: it differs in {}; remove it or pick another --checkpoint",
                     cp.display(),
-                    r.identity,
-                    identity
+                    differ.join(", ")
                 );
             }
             let stored_next: u64 = r
