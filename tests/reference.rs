@@ -538,8 +538,11 @@ fn killed_and_resumed_reference_equals_the_uninterrupted_one() {
     // another render's command refuses the checkpoint and leaves it alone
     let cp_bytes = std::fs::read(&cp).unwrap();
     for (extra, why) in [
-        (&["--spp", &spp, "--seed", "7"][..], "another render"),
-        (&["--spp", &spp, "--max-depth", "3"][..], "another render"),
+        (&["--spp", &spp, "--seed", "7"][..], "seed (0 vs 7)"),
+        (
+            &["--spp", &spp, "--max-depth", "3"][..],
+            "max_depth (10 vs 3)",
+        ),
         (&["--spp", "24576"][..], "not 0..24576"),
         (&["--sample-range", "0..8192"][..], "not 0..8192"),
     ] {
@@ -554,12 +557,15 @@ fn killed_and_resumed_reference_equals_the_uninterrupted_one() {
         );
         assert!(!out.exists());
     }
-    for (flag, value) in [("--integrator", "bdpt"), ("--resolution", "16x12")] {
+    for (flag, value, why) in [
+        ("--integrator", "bdpt", "integrator (path vs bdpt)"),
+        ("--resolution", "16x12", "resolution (32x24 vs 16x12)"),
+    ] {
         let mut args: Vec<String> = resumable.clone();
         let i = args.iter().position(|a| a == flag).unwrap();
         args[i + 1] = value.into();
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        run_refused(&args, &[s(&cp), "another render"]);
+        run_refused(&args, &[s(&cp), why]);
         assert_eq!(std::fs::read(&cp).unwrap(), cp_bytes);
         assert!(!out.exists());
     }
@@ -585,8 +591,12 @@ fn killed_and_resumed_reference_equals_the_uninterrupted_one() {
         "second checkpoint at {n2}, first at {n1}"
     );
 
-    // third run: finishes
-    let args: Vec<&str> = resumable.iter().map(String::as_str).collect();
+    // third run: finishes; the scene is the same file spelled another way (as when a checkpoint moves to
+    // another machine or folder): it is the scene's content that must match
+    let respelled =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/../scenes/point-caustic.json");
+    let mut args: Vec<&str> = resumable.iter().map(String::as_str).collect();
+    args[1] = s(&respelled);
     let err = stderr_of(&run_ok(&args));
     assert!(err.contains(&format!("at sample {n2}")), "{err}");
     assert!(!cp.exists(), "the checkpoint outlived the finished render");
