@@ -168,7 +168,7 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
     // light facing down, slightly below the ceiling
     b.mesh(
         "light",
-        q([-0.3, 0.99, -0.3], [0.0, 0.0, 0.6], [0.6, 0.0, 0.0]),
+        q([-0.3, 0.99, -0.3], [0.6, 0.0, 0.0], [0.0, 0.0, 0.6]),
         white,
         emission(8.0),
     );
@@ -189,4 +189,18 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
         .unwrap(),
     );
     b.build().unwrap()
+}
+
+/// Gives the shape named `shape` a material of its own, after the scene is built (materials enter only at
+/// shading time, so geometry, lights and the BVH are unaffected). Lets a test run one scene with several
+/// materials on one object, e.g. `set_material(&mut s, "smooth sphere", m)`. Panics if no shape has that name.
+pub fn set_material(scene: &mut Scene, shape: &str, m: Material) {
+    let id = scene.materials.len() as u32;
+    scene.materials.push(m);
+    let s = scene
+        .shapes
+        .iter_mut()
+        .find(|s| s.name == shape)
+        .unwrap_or_else(|| panic!("no shape named {shape:?}"));
+    s.material = id;
 }
