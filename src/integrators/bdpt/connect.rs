@@ -50,6 +50,15 @@ pub fn connect(
         if !a.is_connectible() {
             return None;
         }
+        // a point light seen directly (1, 1): no camera path can hit it (s = 0 is impossible), so the path
+        // tracer never shows it; keep point lights invisible to the camera in every integrator (as pbrt and
+        // Mitsuba do) rather than splatting them as bright pixels only the light tracer and BDPT would have
+        if s == 1
+            && a.light_index()
+                .is_some_and(|l| scene.lights[l as usize].is_delta_position())
+        {
+            return None;
+        }
         let cs = scene.camera.sample_wi(a.p, sampler.next_2d())?;
         let f_a = a.f(scene, cs.wi, TransportMode::Importance);
         if f_a == Rgb::ZERO {
