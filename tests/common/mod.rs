@@ -2,6 +2,7 @@
 //! the sphere, block statistics (mean ± k·standard error), and tiny scene builders.
 #![allow(dead_code)]
 
+pub mod blocks;
 pub mod chi2;
 pub mod scenes;
 
