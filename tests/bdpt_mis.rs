@@ -14,16 +14,19 @@
 //! (and `all_weights`) recomputes it from the vertex *positions*. The two directions differ by an angle
 //! |Δo| / d, so a cosine-based density at either end of a segment of length d differs by at most
 //! κ = |Δo| / (d · |cos θ|) (relative, to first order; θ at that end's shading normal). κ is computed here
-//! from the geometry alone, never from the stored densities; in corners of the box (d ~ 1e-3, |Δo| ~ 3e-5)
-//! it reaches a few percent, on most paths it is below 1e-5. Each tolerance is its stated constant plus 2κ
-//! (the factor 2 covers the power heuristic's square; the measured density errors stay within 1.02 κ), and
-//! the test asserts that κ dominates the bound only for a minority of paths. A glossy lobe varies faster
-//! with direction than a cosine: when one is added, scale κ by its sharpness (d ln p / dθ) or expect the
-//! bound to be exceeded on corner paths.
+//! from the geometry alone, never from the stored densities. Typical paths have κ ~ 1e-5 per vertex; in the
+//! box's corners (d ~ 1e-3, |Δo| ~ 3e-5) and at grazing angles it reaches tens of percent. Each tolerance is
+//! its stated constant plus 2κ (summed over the densities a weight uses; the factor 2 covers the power
+//! heuristic's square; measured density errors stay within 1.02 κ). To keep the checks sharp the test also
+//! asserts that fewer than 1 subpath in 20 needs the allowance and that at least 4 weights in 5 are checked to
+//! 1e-3 or better. A glossy lobe varies faster with direction than a cosine: when one is added, scale κ by
+//! its sharpness (d ln p / dθ) or expect the bound to be exceeded on corner paths. (The same offset makes the
+//! renderer's own weights of one path sum to 1 only within ~κ: a negligible bias.)
 //!
 //! Materials: the test scene is the small Cornell box with the coarse smooth-normal sphere and a point light
 //! beside the area light. Each entry of [`SPHERE_MATERIALS`] runs the whole check with that material on the
-//! sphere: adding a glossy or specular material to the test is one line there.
+//! sphere, once through a pinhole and once through a thin lens (only a thin lens makes the t = 1 lens
+//! resampling matter): adding a glossy or specular material to the test is one line there.
 mod common;
 
 use common::scenes;
