@@ -76,13 +76,7 @@ fn every_unweighted_strategy_matches_the_path_tracer_per_length() {
     let identity_err = std::cell::Cell::new(0.0f64);
     let bdpt = block_stats(
         &scene,
-        &render_settings(
-            IntegratorKind::Bdpt,
-            640,
-            0xB0 + std::env::var("ZSEED")
-                .map(|v| v.parse::<u64>().unwrap())
-                .unwrap_or(0),
-        ),
+        &render_settings(IntegratorKind::Bdpt, SPP, 0xB0),
         BLOCKS,
         |out: &RenderOutput| {
             let aux = out.aux.as_ref().expect("aux images");
