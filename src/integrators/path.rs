@@ -6,7 +6,7 @@ use crate::bsdf::TransportMode;
 use crate::math::{Ray, Rgb};
 use crate::sampling::{MisHeuristic, Sampler};
 use crate::scene::Scene;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// One camera sample of pixel (px, py).
 pub fn sample(
@@ -46,9 +46,33 @@ pub fn li(
     for segments in 1..=settings.max_depth {
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
+            // escaped: the environment's radiance, MIS-weighted against next-event estimation
+            if let Some(env) = scene.environment {
+                let le = scene.lights[env as usize].radiance_from(ray.d);
+                if le != Rgb::ZERO {
+                    let w = if prev_delta {
+                        1.0
+                    } else {
+                        let p_light =
+                            direct::pdf_light(scene, env, prev_p, prev_p + ray.d, Vec3::ZERO);
+                        mis.weight2(prev_pdf, p_light)
+                    };
+                    let c = beta * le * w;
+                    l += c;
+                    if record {
+                        ts.aux.record_depth(segments, pixel, c);
+                    }
+                }
+            }
             break;
         };
         let wo = -ray.d;
+        ts.trace(|| {
+            format!(
+                "segment {segments}: hit shape {} at p={:.5} ng={:.4} ns={:.4} t={:.5}, beta={:.5}",
+                scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
+            )
+        });
         if let Some(light) = si.light {
             let le = scene.lights[light as usize].le(si.ng, wo);
             if le != Rgb::ZERO {
@@ -60,6 +84,7 @@ pub fn li(
                 };
                 let c = beta * le * w;
                 l += c;
+                ts.trace(|| format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
                 if record {
                     ts.aux.record_depth(segments, pixel, c);
                 }
@@ -85,6 +110,12 @@ pub fn li(
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
                         l += c;
+                        ts.trace(|| {
+                            format!(
+                                "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
+                                ds.light, ds.ls.p, p_light, ds.pmf, f
+                            )
+                        });
                         if record {
                             ts.aux.record_depth(segments + 1, pixel, c);
                         }
@@ -97,6 +128,12 @@ pub fn li(
             break;
         };
         beta *= bs.weight;
+        ts.trace(|| {
+            format!(
+                "  bsdf sample wi={:.4} pdf {:.5e} delta {} weight {:.5}",
+                bs.wi, bs.pdf, bs.delta, bs.weight
+            )
+        });
         prev_pdf = bs.pdf;
         prev_delta = bs.delta;
         prev_p = si.p;
