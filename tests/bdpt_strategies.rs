@@ -8,12 +8,14 @@
 //! roulette. Strategy kinds: s = 0 reaches the light by BSDF sampling of camera paths only; s = 1 is next-event
 //! estimation; (s, 1) are light-tracing splats, (1, 1) the light seen directly. Every comparison is of block
 //! means (whole image, and the four quadrants) within 4 combined standard errors, and each comparison first
-//! asserts that its standard error is small against the value, so that a bias of a few percent would fail.
+//! asserts that its standard error is small against the value, so that a bias of a few percent would fail
+//! (4% of any strategy on the whole image, 1-2% of most).
 //!
 //! The unweighted connection strategies (s, t ≥ 2) have infinite variance in a box (the geometry term
 //! diverges where the two joined vertices meet at an edge: P(C > x) ~ x^(-3/2)), so their block means are
 //! skewed low and their standard errors are estimated low. Over 24 seeds × 4 such strategies at a quarter of
 //! this test's samples the largest deviation seen was 3.05σ, so 4σ holds; a bias of a percent still fails.
+//! The second test checks every strategy exactly, without heavy tails, in the analytic furnace.
 mod common;
 
 use common::blocks::{block_stats, grid_cell, region_mean};
@@ -141,8 +143,9 @@ fn every_unweighted_strategy_matches_the_path_tracer_per_length() {
     for (i, &(s, t)) in strategies.iter().enumerate() {
         let k = s + t - 1;
         for r in 0..REGIONS {
-            // the whole image must resolve a 3% bias, the quadrants 8% (s = 0 at k = 4 is the noisiest)
-            let resolvable = if r == 0 { 0.03 } else { 0.08 };
+            // the whole image must resolve a 4% bias, the quadrants 10%; most strategies do far better, the
+            // noisiest is s = 0 at k = 4 (σ ≈ 0.75% of the value: the camera path must hit the small light)
+            let resolvable = if r == 0 { 0.04 } else { 0.10 };
             check(
                 &unweighted[i * REGIONS + r],
                 path_depth(k, r),
@@ -161,5 +164,56 @@ fn every_unweighted_strategy_matches_the_path_tracer_per_length() {
                 &format!("BDPT per-depth vs path per-depth, k = {k}, region {r}"),
             );
         }
+    }
+}
+
+/// The same identity without the heavy tails: inside a sphere the geometry term between two of its points is
+/// constant (cos θ cos θ' / d² = 1 / 4R²), so every connection strategy is nearly noiseless, and in the white
+/// furnace (albedo ρ, emission le) the k-segment term is exactly le · ρ^(k−1). Every unweighted strategy must
+/// hit it, within 4σ plus a float allowance (1e-4 relative: these estimators are noiseless to ~1e-6, and f32
+/// arithmetic along a path is not).
+#[test]
+fn every_unweighted_strategy_matches_the_analytic_furnace_per_length() {
+    let (rho, le) = (0.5f64, 1.0f64);
+    let scene = scenes::furnace(rho as f32, le as f32, 8);
+    let strategies: Vec<(u32, u32)> = (1..=K_MAX)
+        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
+        .collect();
+    let est = block_stats(
+        &scene,
+        &render_settings(IntegratorKind::Bdpt, 128, 0xF0),
+        64,
+        |out: &RenderOutput| {
+            let aux = out.aux.as_ref().expect("aux images");
+            strategies
+                .iter()
+                .map(|&(s, t)| {
+                    region_mean(
+                        &aux.unweighted[strategy_index(s, t)],
+                        8,
+                        out.aux_scale(),
+                        |_, _| true,
+                    )
+                })
+                .collect()
+        },
+    );
+    for (e, &(s, t)) in est.iter().zip(&strategies) {
+        let k = s + t - 1;
+        let exact = le * rho.powi(k as i32 - 1);
+        let what = format!("furnace, unweighted ({s},{t}) vs le ρ^(k−1) = {exact}");
+        eprintln!("{what}: {:.6} ± {:.6}", e.mean, e.stderr);
+        assert!(
+            K_SIGMA * e.stderr <= 0.03 * exact,
+            "{what}: too few samples"
+        );
+        let allowed = K_SIGMA * e.stderr + 1e-4 * exact;
+        assert!(
+            (e.mean - exact).abs() <= allowed,
+            "{what}: {:.6} ± {:.6} is off by {:.3e} (allowed {allowed:.3e})",
+            e.mean,
+            e.stderr,
+            e.mean - exact
+        );
     }
 }
