@@ -32,7 +32,12 @@ fn reoriented(scene: &Scene, v: &Vertex, from: &Vertex) -> Vertex {
     match &v.kind {
         VertexKind::Surface { si, .. } => {
             let wo = (from.p - v.p).normalize();
-            Vertex::surface(*si, scene.bsdf(si, wo), wo, v.beta)
+            // keep the per-sample delta flag: it says which lobe the path took here, which the geometry
+            // alone cannot tell
+            Vertex {
+                delta: v.delta,
+                ..Vertex::surface(*si, scene.bsdf(si, wo), wo, v.beta)
+            }
         }
         _ => *v,
     }
