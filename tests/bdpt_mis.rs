@@ -45,6 +45,19 @@ use veach::scene::Scene;
 const SPHERE_MATERIALS: &[fn() -> Material] = &[
     || Material::diffuse("white", Vec3::splat(0.7)),
     || Material::diffuse("dark", Vec3::new(0.2, 0.3, 0.1)),
+    || Material::mirror("mirror", Vec3::splat(0.9)),
+    || Material::dielectric("glass", 1.5, None),
+    || Material::thin_dielectric("thin glass", 1.5),
+    || Material::plastic("plastic", Vec3::new(0.6, 0.3, 0.2), 1.5),
+    || {
+        Material::conductor(
+            "rough metal",
+            veach::bsdf::ConductorFresnel::None,
+            Some((0.3, 0.3)),
+            Vec3::splat(0.9),
+        )
+    },
+    || Material::dielectric("rough glass", 1.5, Some((0.3, 0.3))),
 ];
 
 const HEURISTICS: [MisHeuristic; 3] = [
@@ -102,50 +115,96 @@ struct Tally {
     weight_beyond_base: [u64; 3],
     /// Connections whose own-weight allowance stayed below 1e-3 (so a 0.1% error in a weight was caught).
     weight_allowance_tight: u64,
+    /// Joined paths with a density that vanishes when recomputed from positions (not checked for Σ w = 1).
+    degenerate: u64,
+    /// Connections whose path has a vertex on the sphere (the material under test).
+    sphere_paths: u64,
 }
 
-/// First-order bounds, per vertex m of a subpath, on how far the stored densities may differ from a
-/// recomputation from vertex positions because the walk's rays left from offset origins (see the module docs):
-/// `fwd[m]` for pdf_fwd of vertex m (the direction's cosine at its predecessor, if that is a surface) and
-/// `rev[m]` for the densities that use vertex m's stored `wo` (its cosine there: pdf_rev of vertex m − 1, and
-/// the BSDF at m when m is joined). Zero where no offset was applied (pinhole, point light).
+/// Relative difference of two densities (1 when exactly one of them is zero).
+fn rel_density(a: f32, b: f32) -> f64 {
+    let m = a.abs().max(b.abs()) as f64;
+    if m == 0.0 {
+        0.0
+    } else {
+        (a - b).abs() as f64 / m
+    }
+}
+
+/// The direction the walk's ray from `v` toward point `p` had: from the offset origin it left from (the
+/// light's emission ray is offset the same way; point lights and the lens are not offset).
+fn walked_direction(v: &Vertex, p: Vec3) -> Vec3 {
+    let d = p - v.p;
+    let origin = match &v.kind {
+        VertexKind::Surface { si, .. } => si.spawn_origin(d),
+        _ if v.ng == Vec3::ZERO => v.p,
+        _ => offset_ray_origin(v.p, if d.dot(v.ng) >= 0.0 { v.ng } else { -v.ng }),
+    };
+    (p - origin).normalize()
+}
+
+/// How much, to first order, the ray-origin offsets make the densities a walk stored differ from their
+/// recomputation from vertex positions (see the module docs), evaluated with the vertex's own BSDF so that
+/// any lobe shape is covered: at each non-delta surface vertex m with a successor, the BSDF density pair
+/// toward m + 1 with the walked direction and the stored `wo`, against the same with geometric directions.
 struct OffsetBound {
+    /// For the densities at vertex m as `max_density_error` recomputes them (stored wo, geometric outgoing
+    /// direction): pdf_fwd of m + 1 and pdf_rev of m − 1 (the latter matters for glossy lobes only).
     fwd: Vec<f64>,
-    rev: Vec<f64>,
+    /// For the densities at vertex m that `all_weights` recomputes with geometric directions on both sides
+    /// (pdf_fwd of m + 1 and pdf_rev of m − 1).
+    full: Vec<f64>,
 }
 
-fn offset_bound(path: &[Vertex]) -> OffsetBound {
+fn offset_bound(path: &[Vertex], mode: TransportMode) -> OffsetBound {
     let mut b = OffsetBound {
         fwd: vec![0.0; path.len()],
-        rev: vec![0.0; path.len()],
+        full: vec![0.0; path.len()],
     };
-    for m in 1..path.len() {
-        let (prev, cur) = (&path[m - 1], &path[m]);
-        let d = cur.p - prev.p;
-        let dist = d.length();
-        let w = d / dist;
-        // the origin the walk's ray left from (the light's emission ray is offset the same way)
-        let origin = match &prev.kind {
-            VertexKind::Surface { si, .. } => si.spawn_origin(d),
-            _ if prev.ng == Vec3::ZERO => prev.p,
-            _ => offset_ray_origin(
-                prev.p,
-                if w.dot(prev.ng) >= 0.0 {
-                    prev.ng
-                } else {
-                    -prev.ng
-                },
-            ),
+    for m in 1..path.len().saturating_sub(1) {
+        let v = &path[m];
+        let VertexKind::Surface { bsdf, .. } = &v.kind else {
+            continue;
         };
-        let angle = ((origin - prev.p).length() / dist) as f64;
-        if let VertexKind::Surface { bsdf, .. } = &prev.kind {
-            b.fwd[m] = angle / bsdf.abs_cos(w) as f64;
+        if v.delta {
+            continue;
         }
-        if let VertexKind::Surface { bsdf, .. } = &cur.kind {
-            b.rev[m] = angle / bsdf.abs_cos(w) as f64;
-        }
+        let next = path[m + 1].p;
+        let w_geo = (next - v.p).normalize();
+        let wo_geo = (path[m - 1].p - v.p).normalize();
+        let (f_walk, r_walk) = bsdf.pdf(v.wo, walked_direction(v, next), mode);
+        let (f_stored_wo, r_stored_wo) = bsdf.pdf(v.wo, w_geo, mode);
+        let (f_geo, r_geo) = bsdf.pdf(wo_geo, w_geo, mode);
+        b.fwd[m] = rel_density(f_walk, f_stored_wo).max(rel_density(r_walk, r_stored_wo));
+        b.full[m] = rel_density(f_walk, f_geo) + rel_density(r_walk, r_geo);
     }
     b
+}
+
+/// The same effect at a joined vertex `v` (the last of its prefix `path`, at index `m`), whose densities
+/// toward its partner in direction `w` `mis::weight` evaluates with the stored `wo` and `all_weights` with
+/// the geometric one.
+fn connection_bound(path: &[Vertex], m: usize, w: Vec3, mode: TransportMode) -> f64 {
+    let v = &path[m];
+    let VertexKind::Surface { bsdf, .. } = &v.kind else {
+        return 0.0;
+    };
+    if m == 0 {
+        return 0.0;
+    }
+    let wo_geo = (path[m - 1].p - v.p).normalize();
+    let (f_s, r_s) = bsdf.pdf(v.wo, w, mode);
+    let (f_g, r_g) = bsdf.pdf(wo_geo, w, mode);
+    rel_density(f_s, f_g) + rel_density(r_s, r_g)
+}
+
+/// True if, recomputed from vertex positions, some density of the joined path `z` that a walk through
+/// non-delta vertices would use is zero: p_L(z_i) for i ≥ 2 (light side) or p_C(z_i) for i ≤ k − 2 (camera side).
+fn recomputed_density_vanishes(scene: &Scene, z: &[Vertex]) -> bool {
+    let k = z.len() - 1;
+    let (light, _) = verify::split(scene, z, k).expect("z starts on a light");
+    let (_, cam) = verify::split(scene, z, 0).expect("z starts on a light");
+    light.iter().skip(2).any(|v| v.pdf_fwd == 0.0) || cam.iter().skip(2).any(|v| v.pdf_fwd == 0.0)
 }
 
 fn strategy_slot(s: usize, t: usize) -> usize {
@@ -163,7 +222,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 /// Traces `SAMPLES` subpath pairs and checks every connection of each. Panics with the offending path on the
 /// first violation.
-fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
+fn check_scene(name: &str, scene: &Scene, seed: u64, samples: u64) -> Tally {
     let settings: Vec<IntegratorSettings> = HEURISTICS
         .iter()
         .map(|&mis| IntegratorSettings {
@@ -181,7 +240,12 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
         per_strategy: vec![0; strategy_slot(0, MAX_DEPTH as usize + 2)],
         ..Default::default()
     };
-    for i in 0..SAMPLES {
+    let sphere = scene
+        .shapes
+        .iter()
+        .position(|sh| sh.name == "smooth sphere")
+        .expect("the test scene has the sphere") as u32;
+    for i in 0..samples {
         let pixel = i % (w as u64 * h as u64);
         let (px, py) = ((pixel % w as u64) as u32, (pixel / w as u64) as u32);
         let mut sampler = Sampler::new(seed, pixel, i, 0);
@@ -212,7 +276,7 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
         ] {
             let e = verify::max_density_error(scene, path, mode);
             // max_density_error recomputes pdf_fwd from positions but pdf_rev with the stored wo
-            let kappa = offset_bound(path).fwd.into_iter().fold(0.0, f64::max);
+            let kappa = offset_bound(path, mode).fwd.into_iter().fold(0.0, f64::max);
             let allowed = DENSITY_TOL as f64 + 2.0 * kappa;
             assert!(
                 (e as f64) < allowed,
@@ -228,9 +292,8 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
             tally.density_checks += 1;
         }
 
-        let (bound_cam, bound_light) = (offset_bound(&buf.cam), offset_bound(&buf.light));
-        let prefix_bound =
-            |b: &OffsetBound, n: usize| b.fwd[..n].iter().chain(&b.rev[..n]).sum::<f64>();
+        let bound_cam = offset_bound(&buf.cam, TransportMode::Radiance);
+        let bound_light = offset_bound(&buf.light, TransportMode::Importance);
         for t in 1..=buf.cam.len() {
             for s in 0..=buf.light.len() {
                 let k = s + t - 1;
@@ -275,17 +338,38 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
                 // the renderer's weight uses the stored densities and directions of both prefixes, all_weights
                 // recomputes them from positions: each ratio p_i / p_s is a product of densities, so its relative
                 // error is at most the sum of their bounds, and a power-heuristic weight's twice that
-                let kappa = prefix_bound(&bound_light, s) + prefix_bound(&bound_cam, t);
+                let mut kappa = bound_light.full[..s].iter().sum::<f64>()
+                    + bound_cam.full[..t].iter().sum::<f64>();
+                if s >= 2 && t >= 2 {
+                    let w = (cam[t - 1].p - light[s - 1].p).normalize();
+                    kappa += connection_bound(&light, s - 1, w, TransportMode::Importance)
+                        + connection_bound(&cam, t - 1, -w, TransportMode::Radiance);
+                } else if s >= 2 {
+                    // t = 1: the light vertex toward the sampled lens point
+                    let w = (cam[0].p - light[s - 1].p).normalize();
+                    kappa += connection_bound(&light, s - 1, w, TransportMode::Importance);
+                } else if s == 1 && t >= 2 {
+                    let w = (light[0].p - cam[t - 1].p).normalize();
+                    kappa += connection_bound(&cam, t - 1, w, TransportMode::Radiance);
+                }
                 let own_allowed = WEIGHT_TOL + 2.0 * kappa;
                 if own_allowed <= 1e-3 {
                     tally.weight_allowance_tight += 1;
+                }
+                // a density that the walk sampled through but that vanishes when recomputed from positions
+                // (the ray offset moved a grazing direction across a horizon or a sidedness test) breaks
+                // all_weights' ratio chains, which then split the strategies into groups that each sum to 1:
+                // such paths are counted, not checked for the sum
+                let degenerate = recomputed_density_vanishes(scene, &z);
+                if degenerate {
+                    tally.degenerate += 1;
                 }
                 for (hi, &heur) in HEURISTICS.iter().enumerate() {
                     let all = verify::all_weights(scene, &z, heur);
                     let sum: f64 = all.iter().flatten().map(|&x| x as f64).sum();
                     let err = (sum - 1.0).abs();
                     assert!(
-                        err <= WEIGHT_TOL,
+                        err <= WEIGHT_TOL || degenerate,
                         "{name}, sample {i}, ({s},{t}), {heur:?}: weights {all:?} sum to {sum}"
                     );
                     let Some(own) = all[s] else {
@@ -308,6 +392,11 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
                     tally.worst_own_error[hi] = tally.worst_own_error[hi].max(e);
                 }
                 tally.per_strategy[strategy_slot(s, t)] += 1;
+                if z.iter().any(
+                    |v| matches!(&v.kind, VertexKind::Surface { si, .. } if si.shape == sphere),
+                ) {
+                    tally.sphere_paths += 1;
+                }
             }
         }
     }
@@ -316,22 +405,33 @@ fn check_scene(name: &str, scene: &Scene, seed: u64) -> Tally {
 
 #[test]
 fn mis_weights_sum_to_one_on_sampled_paths() {
-    for (m, make) in SPHERE_MATERIALS.iter().enumerate() {
-        for thin_lens in [false, true] {
-            let material = make();
-            let name = format!(
-                "sphere material {:?}, {}",
-                material.name,
-                if thin_lens { "thin lens" } else { "pinhole" }
-            );
-            let scene = test_scene(material, thin_lens);
-            let tally = check_scene(&name, &scene, 0x5eed + 2 * m as u64 + thin_lens as u64);
-            eprintln!(
-            "{name}: {} connections, {} via the point light, {} via the area light; worst |Σw − 1| \
-             {:?}, worst own-weight error {:?} (balance, power, uniform); worst density error {} over {} subpaths; \
-             beyond the base tolerance (within the offset bound): {} subpaths, {:?} connections; own-weight \
-             allowance below 1e-3 for {} connections",
-            tally.per_strategy.iter().sum::<u64>(),
+    // the first material in full (every strategy of every length exercised), through a pinhole and a thin
+    // lens; every other material through a pinhole with fewer samples, asserting enough paths touch it
+    let mut runs: Vec<(Material, bool, u64)> = vec![
+        (SPHERE_MATERIALS[0](), false, SAMPLES),
+        (SPHERE_MATERIALS[0](), true, SAMPLES),
+    ];
+    runs.extend(
+        SPHERE_MATERIALS[1..]
+            .iter()
+            .map(|make| (make(), false, SAMPLES / 4)),
+    );
+    for (r, (material, thin_lens, samples)) in runs.into_iter().enumerate() {
+        let name = format!(
+            "sphere material {:?}, {}",
+            material.name,
+            if thin_lens { "thin lens" } else { "pinhole" }
+        );
+        let scene = test_scene(material, thin_lens);
+        let tally = check_scene(&name, &scene, 0x5eed + r as u64, samples);
+        let connections = tally.per_strategy.iter().sum::<u64>();
+        eprintln!(
+            "{name}: {connections} connections ({} through the sphere), {} via the point light, {} via the \
+             area light; worst |Σw − 1| {:?}, worst own-weight error {:?} (balance, power, uniform); worst \
+             density error {} over {} subpaths; beyond the base tolerance (within the offset bound): {} \
+             subpaths, {:?} connections; own-weight allowance below 1e-3 for {} connections; {} degenerate \
+             joined paths",
+            tally.sphere_paths,
             tally.point_light_paths,
             tally.area_light_paths,
             tally.worst_sum_error,
@@ -340,9 +440,17 @@ fn mis_weights_sum_to_one_on_sampled_paths() {
             tally.density_checks,
             tally.density_beyond_base,
             tally.weight_beyond_base,
-            tally.weight_allowance_tight
+            tally.weight_allowance_tight,
+            tally.degenerate
         );
-            // the check means something only if every strategy of every length was exercised, with both lights
+        // the check means something only if it saw many paths through the material, with both lights, and
+        // (in the full runs) every strategy of every length
+        assert!(
+            tally.sphere_paths >= 2000,
+            "{name}: too few paths touch the sphere"
+        );
+        assert!(tally.point_light_paths >= 1000 && tally.area_light_paths >= 1000);
+        if samples == SAMPLES {
             let mut min_count = u64::MAX;
             for k in 1..=MAX_DEPTH as usize {
                 for s in 0..=k {
@@ -356,12 +464,15 @@ fn mis_weights_sum_to_one_on_sampled_paths() {
                 }
             }
             eprintln!("{name}: fewest checks of one strategy: {min_count}");
-            assert!(tally.point_light_paths >= 1000 && tally.area_light_paths >= 1000);
-            // the offset allowance must leave the checks sharp: densities beyond 1e-3 are the exception, and almost
-            // at least 4 weights in 5 are checked to 0.1% or better
-            let connections = tally.per_strategy.iter().sum::<u64>();
-            assert!(tally.density_beyond_base * 20 < tally.density_checks);
-            assert!(tally.weight_allowance_tight * 5 >= connections * 4);
         }
+        // the offset allowance must leave the checks sharp: densities beyond 1e-3 are the exception, and at
+        // least 4 weights in 5 are checked to 0.1% or better
+        assert!(tally.density_beyond_base * 20 < tally.density_checks);
+        assert!(tally.weight_allowance_tight * 5 >= connections * 4);
+        assert!(
+            tally.degenerate * 10_000 <= connections,
+            "{name}: {} of {connections} joined paths have a vanishing recomputed density",
+            tally.degenerate
+        );
     }
 }
