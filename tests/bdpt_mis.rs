@@ -12,21 +12,24 @@
 //! One effect is not a bookkeeping error and is allowed for explicitly: the walk stores the density of the
 //! direction it *sampled*, from a ray origin offset off the surface (Wächter and Binder), while `verify`
 //! (and `all_weights`) recomputes it from the vertex *positions*. The two directions differ by an angle
-//! |Δo| / d, so a cosine-based density at either end of a segment of length d differs by at most
-//! κ = |Δo| / (d · |cos θ|) (relative, to first order; θ at that end's shading normal). κ is computed here
-//! from the geometry alone, never from the stored densities. Typical paths have κ ~ 1e-5 per vertex; in the
-//! box's corners (d ~ 1e-3, |Δo| ~ 3e-5) and at grazing angles it reaches tens of percent. Each tolerance is
+//! |Δo| / d (~3e-5 / d in this box). The test evaluates, at every non-delta surface vertex and with that
+//! vertex's own BSDF, the density pair with the walked direction (from the offset origin, with the stored
+//! `wo`) against the same with geometric directions; the relative differences κ come from geometry and BSDF
+//! alone, never from the stored densities, and hold for any lobe shape. Typical paths have κ ~ 1e-5 per
+//! vertex; in the box's corners (d ~ 1e-3) and at grazing angles it reaches tens of percent. Each tolerance is
 //! its stated constant plus 2κ (summed over the densities a weight uses; the factor 2 covers the power
-//! heuristic's square; measured density errors stay within 1.02 κ). To keep the checks sharp the test also
-//! asserts that fewer than 1 subpath in 20 needs the allowance and that at least 4 weights in 5 are checked to
-//! 1e-3 or better. A glossy lobe varies faster with direction than a cosine: when one is added, scale κ by
-//! its sharpness (d ln p / dθ) or expect the bound to be exceeded on corner paths. (The same offset makes the
-//! renderer's own weights of one path sum to 1 only within ~κ: a negligible bias.)
+//! heuristic's square). To keep the checks sharp the test asserts that fewer than 1 subpath in 20 needs the
+//! allowance and that at least 4 weights in 5 are checked to 1e-3 or better. Rarely the offset moves a grazing
+//! direction across a horizon, so that a density the walk sampled through is zero when recomputed: that breaks
+//! `all_weights`' ratio chains (its weights then sum to 1 within each side of the vertex), so such paths are
+//! counted rather than summed, and must stay below 1e-4 of all connections (4 in 4e5 seen, with rough glass).
+//! (The same offsets make the renderer's own weights of one path sum to 1 only within ~κ: a negligible bias.)
 //!
 //! Materials: the test scene is the small Cornell box with the coarse smooth-normal sphere and a point light
 //! beside the area light. Each entry of [`SPHERE_MATERIALS`] runs the whole check with that material on the
-//! sphere, once through a pinhole and once through a thin lens (only a thin lens makes the t = 1 lens
-//! resampling matter): adding a glossy or specular material to the test is one line there.
+//! sphere: adding a material to the test is one line there. The first runs in full, through a pinhole and
+//! through a thin lens (only a thin lens makes the t = 1 lens resampling matter); the others through a
+//! pinhole at a quarter of the samples.
 mod common;
 
 use common::scenes;
