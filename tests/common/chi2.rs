@@ -28,7 +28,34 @@ pub struct ChiResult {
     /// Integral of the pdf over the sphere (should be 1 for a sampler that never fails, or match the
     /// fraction of successful samples).
     pub pdf_integral: f64,
+    /// Fraction of draws that gave a binned direction ([`Draw::Dir`]).
     pub success_fraction: f64,
+    /// Fraction of draws the sampler marked [`Draw::Excluded`] (e.g. Dirac-delta lobes the pdf leaves out).
+    pub excluded_fraction: f64,
+    /// Cells (index cos_bin · res_phi + phi_bin, count) where samples landed but the integrated pdf is zero.
+    pub zero_pdf_hits: Vec<(usize, usize)>,
+}
+
+/// One draw of the sampler under test.
+#[derive(Clone, Copy, Debug)]
+pub enum Draw {
+    /// A direction the claimed pdf must account for.
+    Dir(Vec3),
+    /// A direction the claimed pdf leaves out by construction (a Dirac-delta lobe of a mixed BSDF): counted in
+    /// [`ChiResult::excluded_fraction`], not binned, so the binned counts must match the pdf alone.
+    Excluded,
+    /// No direction (the sampler failed or absorbed).
+    Failed,
+}
+
+/// How the harness integrates the claimed pdf over each histogram cell for the expected counts.
+#[derive(Clone, Copy, Debug)]
+pub enum Quadrature {
+    /// Midpoint rule on a `sub` × `sub` grid per cell.
+    Midpoint { sub: usize },
+    /// Adaptive Gauss–Legendre cubature per cell (see [`integrate_rect`]); for peaked pdfs (low roughness)
+    /// whose lobes a fixed sub-grid cannot resolve.
+    Adaptive { rel_tol: f64 },
 }
 
 fn cell_of(d: Vec3, rc: usize, rp: usize) -> usize {
@@ -53,41 +80,104 @@ impl ChiSquare {
         mut sample: impl FnMut(f32, Vec2) -> Option<Vec3>,
         pdf: impl Fn(Vec3) -> f64,
     ) -> ChiResult {
+        let r = self.run_draws(
+            |u1, u2| sample(u1, u2).map_or(Draw::Failed, Draw::Dir),
+            pdf,
+            Quadrature::Midpoint { sub: 8 },
+        );
+        assert!(
+            r.zero_pdf_hits.is_empty(),
+            "samples landed in cells where the pdf is zero (cell, count): {:?}",
+            r.zero_pdf_hits
+        );
+        r
+    }
+
+    /// [`ChiSquare::run`] for samplers that may also draw directions the pdf leaves out ([`Draw::Excluded`]),
+    /// with a choice of quadrature for the expected counts.
+    pub fn run_draws(
+        &self,
+        mut sample: impl FnMut(f32, Vec2) -> Draw,
+        pdf: impl Fn(Vec3) -> f64,
+        quadrature: Quadrature,
+    ) -> ChiResult {
         let (rc, rp) = (self.res_cos, self.res_phi);
         let mut observed = vec![0.0f64; rc * rp];
         let mut rng = veach::sampling::Sampler::new(0xC417, 1, 2, 3);
         let mut ok = 0usize;
+        let mut excluded = 0usize;
         for _ in 0..self.samples {
             let u1 = rng.next_1d();
             let u2 = rng.next_2d();
-            if let Some(d) = sample(u1, u2) {
-                let l = d.length();
-                assert!(
-                    (l - 1.0).abs() < 1e-3,
-                    "sampled direction is not unit length: {d}"
-                );
-                observed[cell_of(d / l, rc, rp)] += 1.0;
-                ok += 1;
+            match sample(u1, u2) {
+                Draw::Dir(d) => {
+                    let l = d.length();
+                    assert!(
+                        (l - 1.0).abs() < 1e-3,
+                        "sampled direction is not unit length: {d}"
+                    );
+                    observed[cell_of(d / l, rc, rp)] += 1.0;
+                    ok += 1;
+                }
+                Draw::Excluded => excluded += 1,
+                Draw::Failed => {}
             }
         }
-        // expected counts: integrate the pdf over each cell (midpoint rule on a sub-grid, in cos θ and φ,
-        // where dω = d(cos θ) dφ)
-        let sub = 8usize;
+        // expected counts: integrate the pdf over each cell in cos θ and φ, where dω = d(cos θ) dφ
         let mut expected = vec![0.0f64; rc * rp];
-        let mut total = 0.0f64;
-        let dc = 2.0 / (rc * sub) as f64;
-        let dp = 2.0 * PI / (rp * sub) as f64;
-        for ci in 0..rc * sub {
-            let c = -1.0 + (ci as f64 + 0.5) * dc;
+        let dc = 2.0 / rc as f64;
+        let dp = 2.0 * PI / rp as f64;
+        let pdf_cp = |c: f64, phi: f64| {
             let s = (1.0 - c * c).max(0.0).sqrt();
-            for pi in 0..rp * sub {
-                let phi = (pi as f64 + 0.5) * dp;
-                let d = Vec3::new((s * phi.cos()) as f32, (s * phi.sin()) as f32, c as f32);
-                let v = pdf(d) * dc * dp;
-                expected[(ci / sub) * rp + pi / sub] += v;
-                total += v;
+            pdf(Vec3::new(
+                (s * phi.cos()) as f32,
+                (s * phi.sin()) as f32,
+                c as f32,
+            ))
+        };
+        for ci in 0..rc {
+            let c0 = -1.0 + ci as f64 * dc;
+            for pi in 0..rp {
+                let p0 = pi as f64 * dp;
+                expected[ci * rp + pi] = match quadrature {
+                    Quadrature::Midpoint { sub } => {
+                        let (sc, sp) = (dc / sub as f64, dp / sub as f64);
+                        let mut v = 0.0;
+                        for i in 0..sub {
+                            for j in 0..sub {
+                                v += pdf_cp(c0 + (i as f64 + 0.5) * sc, p0 + (j as f64 + 0.5) * sp);
+                            }
+                        }
+                        v * sc * sp
+                    }
+                    Quadrature::Adaptive { rel_tol } => integrate_rect(
+                        &pdf_cp,
+                        [c0, c0 + dc],
+                        [p0, p0 + dp],
+                        rel_tol,
+                        1e-2 / self.samples as f64,
+                    ),
+                };
             }
         }
+        // A cell whose quadrature nodes all miss a thin sliver of the pdf's support (a hard edge of a lobe
+        // crossing its corner) integrates to zero although samples land in it: integrate such cells again
+        // on a dense midpoint grid before calling them empty.
+        for i in 0..rc * rp {
+            if expected[i] == 0.0 && observed[i] > 0.0 {
+                let (c0, p0) = (-1.0 + (i / rp) as f64 * dc, (i % rp) as f64 * dp);
+                let sub = 512;
+                let (sc, sp) = (dc / sub as f64, dp / sub as f64);
+                let mut v = 0.0;
+                for a in 0..sub {
+                    for b in 0..sub {
+                        v += pdf_cp(c0 + (a as f64 + 0.5) * sc, p0 + (b as f64 + 0.5) * sp);
+                    }
+                }
+                expected[i] = v * sc * sp;
+            }
+        }
+        let total: f64 = expected.iter().sum();
         for e in &mut expected {
             *e *= self.samples as f64;
         }
@@ -97,13 +187,12 @@ impl ChiSquare {
         let (mut pooled_o, mut pooled_e) = (0.0, 0.0);
         let mut stat = 0.0;
         let mut dof = 0usize;
+        let mut zero_pdf_hits = Vec::new();
         for &i in &idx {
             if expected[i] == 0.0 {
-                assert!(
-                    observed[i] == 0.0,
-                    "samples landed in cell {i} where the pdf is zero ({} of them)",
-                    observed[i]
-                );
+                if observed[i] != 0.0 {
+                    zero_pdf_hits.push((i, observed[i] as usize));
+                }
                 continue;
             }
             if expected[i] < 5.0 {
@@ -126,13 +215,110 @@ impl ChiSquare {
         }
         let dof = dof.saturating_sub(1).max(1);
         ChiResult {
-            p_value: chi2_survival(stat, dof as f64),
+            // samples where the pdf integrates to zero reject the fit outright
+            p_value: if zero_pdf_hits.is_empty() {
+                chi2_survival(stat, dof as f64)
+            } else {
+                0.0
+            },
             statistic: stat,
             dof,
             pdf_integral: total,
             success_fraction: ok as f64 / self.samples as f64,
+            excluded_fraction: excluded as f64 / self.samples as f64,
+            zero_pdf_hits,
         }
     }
+}
+
+/// Gauss–Legendre nodes and weights on [-1, 1] (4 points: exact for polynomials of degree 7).
+const GL4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_8),
+    (-0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_3, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_8),
+];
+
+fn gl4(f: &impl Fn(f64, f64) -> f64, x: [f64; 2], y: [f64; 2]) -> f64 {
+    let (hx, mx) = (0.5 * (x[1] - x[0]), 0.5 * (x[1] + x[0]));
+    let (hy, my) = (0.5 * (y[1] - y[0]), 0.5 * (y[1] + y[0]));
+    let mut v = 0.0;
+    for (xi, wx) in GL4 {
+        for (yi, wy) in GL4 {
+            v += wx * wy * f(mx + hx * xi, my + hy * yi);
+        }
+    }
+    v * hx * hy
+}
+
+/// ∫∫ f(x, y) dx dy over a rectangle by adaptive Gauss–Legendre cubature: a cell is split in four until its
+/// estimate and the sum of its children's agree within `rel_tol` (relative) or `abs_tol` (absolute, halved
+/// at each split), to a depth of 10.
+pub fn integrate_rect(
+    f: &impl Fn(f64, f64) -> f64,
+    x: [f64; 2],
+    y: [f64; 2],
+    rel_tol: f64,
+    abs_tol: f64,
+) -> f64 {
+    fn rec(
+        f: &impl Fn(f64, f64) -> f64,
+        x: [f64; 2],
+        y: [f64; 2],
+        whole: f64,
+        rel_tol: f64,
+        abs_tol: f64,
+        depth: u32,
+    ) -> f64 {
+        let (xm, ym) = (0.5 * (x[0] + x[1]), 0.5 * (y[0] + y[1]));
+        let cells = [
+            ([x[0], xm], [y[0], ym]),
+            ([xm, x[1]], [y[0], ym]),
+            ([x[0], xm], [ym, y[1]]),
+            ([xm, x[1]], [ym, y[1]]),
+        ];
+        let parts = cells.map(|(cx, cy)| gl4(f, cx, cy));
+        let sum: f64 = parts.iter().sum();
+        if depth == 0 || (sum - whole).abs() <= abs_tol.max(rel_tol * sum.abs()) {
+            return sum;
+        }
+        cells
+            .iter()
+            .zip(parts)
+            .map(|(&(cx, cy), w)| rec(f, cx, cy, w, rel_tol, abs_tol * 0.5, depth - 1))
+            .sum()
+    }
+    rec(f, x, y, gl4(f, x, y), rel_tol, abs_tol, 10)
+}
+
+/// ∫ f(ω) dω over the unit sphere: [`integrate_rect`] in (cos θ, φ) on an initial 16 × 32 grid of cells, each
+/// given an equal share of `abs_tol`.
+pub fn integrate_sphere(f: impl Fn(Vec3) -> f64, rel_tol: f64, abs_tol: f64) -> f64 {
+    let g = |c: f64, phi: f64| {
+        let s = (1.0 - c * c).max(0.0).sqrt();
+        f(Vec3::new(
+            (s * phi.cos()) as f32,
+            (s * phi.sin()) as f32,
+            c as f32,
+        ))
+    };
+    let (nc, np) = (16, 32);
+    let (dc, dp) = (2.0 / nc as f64, 2.0 * PI / np as f64);
+    let mut total = 0.0;
+    for i in 0..nc {
+        for j in 0..np {
+            let c0 = -1.0 + i as f64 * dc;
+            let p0 = j as f64 * dp;
+            total += integrate_rect(
+                &g,
+                [c0, c0 + dc],
+                [p0, p0 + dp],
+                rel_tol,
+                abs_tol / (nc * np) as f64,
+            );
+        }
+    }
+    total
 }
 
 /// The significance level for one of `tests` independent tests at overall level 1% (Šidák correction).
