@@ -109,14 +109,6 @@ fn report(failures: Vec<String>, what: &str) {
     );
 }
 
-/// Mean and standard error.
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
 // ---------------------------------------------------------------------------------------------------------
 // independent references (f64, written from the textbook formulas in a different form than src/)
 
@@ -546,30 +538,37 @@ fn chi2_case(c: &Case, level: f64) -> Vec<String> {
     fails
 }
 
-fn chi2_family(prefix: &str) {
+/// Runs the chi-square cases whose name starts with `prefix` and contains `part`.
+fn chi2_family(prefix: &str, part: &str) {
     let level = significance(chi2_tests());
     let fails: Vec<String> = non_delta_cases()
         .iter()
-        .filter(|c| c.name.starts_with(prefix))
+        .filter(|c| c.name.starts_with(prefix) && c.name.contains(part))
         .flat_map(|c| chi2_case(c, level))
         .collect();
-    report(fails, &format!("chi-square {prefix}"));
+    report(fails, &format!("chi-square {prefix} {part}"));
 }
 
 #[test]
 fn chi2_diffuse_and_plastic() {
-    chi2_family("diffuse");
-    chi2_family("plastic");
+    chi2_family("diffuse", "");
+    chi2_family("plastic", "");
 }
 
 #[test]
 fn chi2_rough_conductor() {
-    chi2_family("rough conductor");
+    chi2_family("rough conductor", "");
+}
+
+// the rough dielectric in two halves, so the test threads share the work
+#[test]
+fn chi2_rough_dielectric_outside() {
+    chi2_family("rough dielectric", "outside");
 }
 
 #[test]
-fn chi2_rough_dielectric() {
-    chi2_family("rough dielectric");
+fn chi2_rough_dielectric_inside() {
+    chi2_family("rough dielectric", "inside");
 }
 
 // ---------------------------------------------------------------------------------------------------------
@@ -1038,7 +1037,7 @@ fn white_furnace_energy() {
                             ));
                         }
                     }
-                    // lossless delta BSDFs: every importance sample weighs exactly one
+                    // white diffuse and the lossless delta BSDFs: every importance sample weighs exactly one
                     let lossless = matches!(
                         b,
                         Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_)
@@ -1062,7 +1061,11 @@ fn white_furnace_energy() {
         if bad > 0 {
             fails.push(format!("{}: {bad} bad samples", c.name));
         }
-        let (m, se) = mean_se(&w_imp);
+        let est = common::MeanStderr::of(&w_imp);
+        let (m, se) = (est.mean, est.stderr);
+        if std::env::var("BSDF_DEBUG").is_ok() {
+            println!("{}: albedo {m:.6} ± {se:.6}", c.name);
+        }
         albedo.insert(c.name.clone(), (m, se));
         if m > 1.0 + 4.0 * se + 1e-6 {
             fails.push(format!("{}: albedo {m:.6} ± {se:.6} > 1", c.name));
