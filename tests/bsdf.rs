@@ -10,7 +10,7 @@
 //! 5. Reciprocity, generalized reciprocity of refraction, and the adjoint (importance) BSDF.
 //! 6. GGX: D and the visible-normal density are normalized; the visible-normal sampler matches its pdf.
 //!
-//! Everything is deterministic (fixed seeds). Local frame: z is the shading normal; `wo` and `wi` point away
+//! Everything is deterministic (fixed seeds); `BSDF_DEBUG=1` prints the measured integrals and albedos. Local frame: z is the shading normal; `wo` and `wi` point away
 //! from the surface; η(w) below is the refractive index of the medium `w` lies in (1 above, `eta` below).
 mod common;
 
