@@ -134,7 +134,9 @@ impl EnvironmentLight {
     fn uv(&self, w: Vec3) -> Vec2 {
         let d = self.to_local * w;
         let u = (d.x.atan2(-d.z) / (2.0 * PI)).rem_euclid(1.0);
-        let v = d.y.clamp(-1.0, 1.0).acos() / PI;
+        // θ from atan2, not acos(y): acos loses precision near the poles, where the density's 1 / sin θ
+        // then disagreed with the one `sample_dir` returned (and fell to zero for sampled directions)
+        let v = d.x.hypot(d.z).atan2(d.y) / PI;
         Vec2::new(u, v)
     }
 
