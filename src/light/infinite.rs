@@ -116,7 +116,8 @@ impl EnvironmentLight {
         for y in 0..h {
             let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
             for x in 0..w {
-                let l = crate::math::luminance(map.pixels[y * w + x]).max(0.0);
+                // the luminance of the radiance itself: a coloured `scale` changes which texels are bright
+                let l = crate::math::luminance(map.pixels[y * w + x] * scale).max(0.0);
                 vals.push(l * sin_t);
             }
         }
