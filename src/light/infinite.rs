@@ -157,8 +157,12 @@ impl EnvironmentLight {
             None => self.scale,
             Some(m) => {
                 let uv = self.uv(w);
+                // no wrap-around across the poles: within half a row of a pole, the edge row alone (the
+                // texture lookup repeats in v, which blended the zenith with the bottom row)
+                let half_row = 0.5 / m.height as f32;
+                let v = uv.y.clamp(half_row, 1.0 - half_row);
                 // the map's v = 0 is its top row; Image::lookup takes v = 0 at the bottom
-                m.lookup(Vec2::new(uv.x, 1.0 - uv.y)) * self.scale
+                m.lookup(Vec2::new(uv.x, 1.0 - v)) * self.scale
             }
         }
     }
