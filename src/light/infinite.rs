@@ -227,22 +227,44 @@ impl EnvironmentLight {
         })
     }
 
-    /// Flux through the bounding disk: π R² ∫ L(ω) dω.
+    /// Flux through the bounding disk: π R² ∫ L(ω) dω, exactly for the radiance [`Self::radiance`] returns.
     pub fn power(&self) -> Rgb {
         let area = PI * self.sphere.radius * self.sphere.radius;
         match &self.map {
             None => self.scale * 4.0 * PI * area,
             Some(m) => {
+                // dω = 2π² sin(πv) du dv. The lookup is linear in u between texel centres and periodic, so a
+                // row integrates over u to its mean; in v it is linear between row centres v_y = (y + ½)/h and
+                // constant beyond the edge rows' centres. So ∫ L dω = 2π² Σ_y mean_y · ∫ hat_y(v) sin(πv) dv,
+                // with the hat functions' integrals in closed form (the midpoint rule in θ is off by O(1/h²),
+                // 0.2% for a 16-row map).
                 let (w, h) = (m.width as usize, m.height as usize);
-                let mut sum = Rgb::ZERO;
-                for y in 0..h {
-                    let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
-                    for x in 0..w {
-                        sum += m.pixels[y * w + x] * sin_t;
-                    }
+                let pi = std::f64::consts::PI;
+                let vc = |y: usize| (y as f64 + 0.5) / h as f64;
+                // ∫_a^b sin(πv) dv, and ∫_a^b (v − a)/(b − a) · sin(πv) dv
+                let flat = |a: f64, b: f64| ((pi * a).cos() - (pi * b).cos()) / pi;
+                let ramp = |a: f64, b: f64| {
+                    (-(b - a) * (pi * b).cos() / pi + ((pi * b).sin() - (pi * a).sin()) / (pi * pi))
+                        / (b - a)
+                };
+                let mut weight = vec![0.0f64; h];
+                weight[0] += flat(0.0, vc(0));
+                weight[h - 1] += flat(vc(h - 1), 1.0);
+                for y in 0..h - 1 {
+                    let (a, b) = (vc(y), vc(y + 1));
+                    let r = ramp(a, b);
+                    weight[y] += flat(a, b) - r;
+                    weight[y + 1] += r;
                 }
-                // dω = sin θ dθ dφ = 2π² sin θ du dv
-                sum * (2.0 * PI * PI / (w * h) as f32) * self.scale * area
+                let mut sum = glam::DVec3::ZERO;
+                for (y, wy) in weight.iter().enumerate() {
+                    let row: glam::DVec3 = m.pixels[y * w..(y + 1) * w]
+                        .iter()
+                        .map(|p| p.as_dvec3())
+                        .sum();
+                    sum += row * (*wy / w as f64);
+                }
+                (sum * (2.0 * pi * pi)).as_vec3() * self.scale * area
             }
         }
     }
