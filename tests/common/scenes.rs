@@ -190,3 +190,87 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
     );
     b.build().unwrap()
 }
+
+/// A small procedural lat-long sky (Mitsuba's envmap layout: row 0 is the top, +y): a smooth, strictly
+/// positive gradient (bluer and brighter toward the zenith, varying with azimuth) with a bright 2 × 2-texel
+/// "sun" about 200 times the sky, so importance sampling by luminance matters. `width` ≥ 8, `height` ≥ 4.
+pub fn procedural_sky(width: u32, height: u32) -> veach::texture::Image {
+    let mut pixels = Vec::with_capacity((width * height) as usize);
+    for y in 0..height {
+        let v = (y as f32 + 0.5) / height as f32;
+        for x in 0..width {
+            let u = (x as f32 + 0.5) / width as f32;
+            let phi = 2.0 * std::f32::consts::PI * u;
+            let up = 1.0 - v; // 1 at the zenith, 0 at the nadir
+            let base = 0.15 + 0.6 * up * up + 0.1 * (phi.cos() * 0.5 + 0.5);
+            pixels.push(Vec3::new(0.8 * base, 0.9 * base, 0.6 + base) * 0.5);
+        }
+    }
+    // the sun: texels (3w/5 .. 3w/5 + 2, h/4 .. h/4 + 2), about 40° above the horizon for h = 16
+    let (sx, sy) = (3 * width / 5, height / 4);
+    for y in sy..sy + 2 {
+        for x in sx..sx + 2 {
+            pixels[(y * width + x) as usize] = Vec3::new(60.0, 50.0, 35.0);
+        }
+    }
+    veach::texture::Image {
+        width,
+        height,
+        pixels,
+    }
+}
+
+/// A diffuse ground quad y = 0 (normal +y) of albedo `rho` and half-size `half`, and optionally a diffuse
+/// sphere of albedo `rho` (centre `sphere.0`, radius `sphere.1`), seen by a pinhole camera straight down
+/// from (0, `cam_h`, 0) with vertical field of view `fov` (image up = −z). No lights: the caller adds them
+/// (environment, directional, …) and builds. Nothing above the ground but the optional sphere, so a point
+/// of the ground sees the whole upper hemisphere of whatever lights it from infinity.
+pub fn ground_and_sphere(
+    rho: f32,
+    half: f32,
+    sphere: Option<(Vec3, f32)>,
+    cam_h: f32,
+    fov: f32,
+    res: u32,
+) -> SceneBuilder {
+    let mut b = SceneBuilder::new();
+    let m = b.material(Material::diffuse("diffuse", Vec3::splat(rho)));
+    if half > 0.0 {
+        b.mesh(
+            "ground",
+            Mesh::quad(
+                Vec3::new(-half, 0.0, half),
+                Vec3::new(2.0 * half, 0.0, 0.0),
+                Vec3::new(0.0, 0.0, -2.0 * half),
+            ),
+            m,
+            None,
+        );
+    }
+    if let Some((center, radius)) = sphere {
+        b.sphere(
+            "sphere",
+            Sphere {
+                center,
+                radius,
+                flip: false,
+            },
+            m,
+            None,
+        );
+    }
+    b.camera(
+        Camera::new(
+            Vec3::new(0.0, cam_h, 0.0),
+            Vec3::ZERO,
+            Vec3::new(0.0, 0.0, -1.0),
+            fov,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b
+}
