@@ -145,7 +145,8 @@ pub fn weight(
     e[s].delta = false;
     // --- the light endpoint: emission vs. next-event densities ---
     let (p_l0, p_d0, p_l1) = light_endpoint_densities(scene, z(0), z(1));
-    e[0].p_light = p_l0;
+    // z_0's own light density enters per strategy (`light0` below), not through the chain
+    e[0].p_light = 1.0;
     e[1].p_light = p_l1;
     e[0].delta = false; // a point light is connectible; its delta position rules out i = 0 below
     let (z0_unhittable, z0_infinite) = match &z(0).kind {
@@ -159,13 +160,15 @@ pub fn weight(
         _ => (false, false),
     };
 
-    // relative density of strategy i to the regular chain (only i = 1 differs)
-    // (for k = 1 the s = 1 strategy is (1, 1): the light subpath's own x0 joined to the lens, no NEE)
-    let adjust = |i: usize| -> f64 {
-        if i == 1 && k >= 2 {
-            p_d0 as f64 / p_l0 as f64
-        } else {
-            1.0
+    // z_0's light-side density differs between strategies: p_D(z_0) for i = 1 (k ≥ 2), p_L(z_0) for i ≥ 2 (and
+    // for (1, 1), which joins the light subpath's own x0 to the lens), none for i = 0. Either may be zero
+    // where the other is not (an environment direction emission never samples): it is kept out of the
+    // chain of ratios and applied per strategy, so that no strategy's density is 0 · (p_D / 0).
+    let light0 = |i: usize| -> f64 {
+        match i {
+            0 => 1.0,
+            1 if k >= 2 => p_d0 as f64,
+            _ => p_l0 as f64,
         }
     };
     let valid = |i: usize| -> bool {
@@ -177,7 +180,11 @@ pub fn weight(
             !e[i - 1].delta && !e[i].delta
         }
     };
-    let own = adjust(s);
+    let own = light0(s);
+    if own.is_nan() || own <= 0.0 {
+        // the strategy that made the path had no density for it (only by rounding): it gets none of it
+        return 0.0;
+    }
     let mut sum = 1.0f64;
     // toward more light vertices: q_{i+1} / q_i = p_L(z_i) / p_C(z_i)
     let mut r = 1.0f64;
@@ -190,7 +197,7 @@ pub fn weight(
             0.0
         };
         if valid(i + 1) {
-            sum += heuristic.ratio_term(r * adjust(i + 1) / own);
+            sum += heuristic.ratio_term(r * light0(i + 1) / own);
         }
     }
     // toward fewer light vertices: q_{i−1} / q_i = p_C(z_{i−1}) / p_L(z_{i−1})
@@ -203,7 +210,7 @@ pub fn weight(
             0.0
         };
         if valid(i - 1) {
-            sum += heuristic.ratio_term(r * adjust(i - 1) / own);
+            sum += heuristic.ratio_term(r * light0(i - 1) / own);
         }
     }
     (1.0 / sum) as f32
