@@ -413,29 +413,6 @@ fn environment_map_layout_and_importance_by_luminance() {
         to_local: map_rotation(),
     };
     let (w, h) = (img.width as usize, img.height as usize);
-    // at texel centres the bilinear lookup returns the texel; row 0 is the top (+y in the map's frame)
-    let mut ratio = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            let dir = chart.dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
-            let texel = img.pixels[y * w + x] * scale;
-            assert_rgb_close(
-                light.radiance_from(dir),
-                texel,
-                1e-4,
-                &format!("texel ({x}, {y})"),
-            );
-            // pdf ∝ luminance of the texel (its sin θ factor is that of the texel's own centre)
-            ratio.push(light.pdf_li(P_REF, P_REF + dir, -dir) as f64 / luminance(texel) as f64);
-        }
-    }
-    let r0 = ratio[0];
-    for (i, r) in ratio.iter().enumerate() {
-        assert!(
-            rel_close(*r, r0, 1e-5),
-            "texel {i}: pdf / luminance = {r}, texel 0: {r0}"
-        );
-    }
     // between texel centres: bilinear, periodic in u, and not across the poles (the top row's neighbour across
     // the zenith is the top row itself, half a turn away, never the bottom row)
     let texel = |x: i64, y: i64| img.pixels[(y as usize) * w + x.rem_euclid(w as i64) as usize];
@@ -449,6 +426,40 @@ fn environment_map_layout_and_importance_by_luminance() {
         let b = texel(x0, y0 + 1) * (1.0 - fx) + texel(x0 + 1, y0 + 1) * fx;
         (a * (1.0 - fy) + b * fy) * scale
     };
+    // at texel centres the bilinear lookup returns the texel; row 0 is the top (+y in the map's frame)
+    let mut ratio = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            let dir = chart.dir((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+            let texel = img.pixels[y * w + x] * scale;
+            assert_rgb_close(
+                light.radiance_from(dir),
+                texel,
+                1e-4,
+                &format!("texel ({x}, {y})"),
+            );
+            // the density ∝ the luminance of the radiance averaged over the texel's cell (so that it is
+            // positive wherever the interpolated radiance is), its sin θ factor that of the cell's centre;
+            // the mean of the bilinear reference by the midpoint rule on a 4 × 4 grid (exact: the grid lines
+            // include the texel centre's, where the interpolant has its kinks)
+            let mut mean = Rgb::ZERO;
+            for i in 0..4 {
+                for j in 0..4 {
+                    let u = (x as f64 + (i as f64 + 0.5) / 4.0) / w as f64;
+                    let v = (y as f64 + (j as f64 + 0.5) / 4.0) / h as f64;
+                    mean += reference(u, v) / 16.0;
+                }
+            }
+            ratio.push(light.pdf_li(P_REF, P_REF + dir, -dir) as f64 / luminance(mean) as f64);
+        }
+    }
+    let r0 = ratio[0];
+    for (i, r) in ratio.iter().enumerate() {
+        assert!(
+            rel_close(*r, r0, 1e-5),
+            "texel {i}: pdf / cell-mean luminance = {r}, texel 0: {r0}"
+        );
+    }
     let mut rng = Sampler::new(14, 0, 0, 0);
     let mut uvs: Vec<(f64, f64)> = (0..2000)
         .map(|_| (rng.next_1d() as f64, rng.next_1d() as f64))
@@ -478,6 +489,47 @@ fn environment_map_layout_and_importance_by_luminance() {
     );
     let p_sun = light.pdf_li(P_REF, P_REF + sun, -sun) as f64;
     assert!(p_sun > 20.0 / (4.0 * PI), "pdf toward the sun {p_sun}");
+}
+
+#[test]
+fn environment_density_covers_the_radiance() {
+    // a black map with a 2 × 2 sun: the bilinear radiance reaches half a texel into the black texels
+    // around it, and sampling must reach there too, or every strategy that starts on the light misses it
+    let (w, h) = (32u32, 16u32);
+    let mut pixels = vec![Rgb::ZERO; (w * h) as usize];
+    for y in 4..6 {
+        for x in 19..21 {
+            pixels[(y * w + x) as usize] = Rgb::new(60.0, 50.0, 35.0);
+        }
+    }
+    let img = Arc::new(veach::texture::Image {
+        width: w,
+        height: h,
+        pixels,
+    });
+    let light = Light::Environment(EnvironmentLight::from_map(
+        img,
+        Rgb::ONE,
+        map_rotation(),
+        SCENE,
+    ));
+    let total = sphere_integral(1024, |w| light.pdf_li(P_REF, P_REF + w, -w) as f64);
+    assert!((total - 1.0).abs() < 1e-3, "∫ pdf_li dω = {total}");
+    // the solid angle that is lit, and the part of it with a density
+    let lit = sphere_integral(1024, |w| {
+        (light.radiance_from(w).max_element() > 0.0) as u8 as f64
+    });
+    let covered = sphere_integral(1024, |w| {
+        (light.radiance_from(w).max_element() > 0.0 && light.pdf_li(P_REF, P_REF + w, -w) > 0.0)
+            as u8 as f64
+    });
+    assert!(lit > 0.01, "lit solid angle {lit}");
+    assert_eq!(
+        covered,
+        lit,
+        "radiance without density over {} sr",
+        lit - covered
+    );
 }
 
 #[test]

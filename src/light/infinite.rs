@@ -112,12 +112,31 @@ impl EnvironmentLight {
         sphere: SceneSphere,
     ) -> Self {
         let (w, h) = (map.width as usize, map.height as usize);
+        // the luminance of the radiance itself: a coloured `scale` changes which texels are bright
+        let lum = |x: i64, y: i64| {
+            let (x, y) = (
+                x.rem_euclid(w as i64) as usize,
+                y.clamp(0, h as i64 - 1) as usize,
+            );
+            crate::math::luminance(map.pixels[y * w + x] * scale).max(0.0)
+        };
+        // Each texel's cell is weighted by the mean of the radiance over it, not by the texel alone: the
+        // bilinear lookup reaches half a texel into the neighbours, so a black texel next to a bright one
+        // still emits, and a density of zero there lost that light for every strategy that starts on the
+        // light (a sun-only map lit the ground 23% too dark in the light tracer). The mean of the
+        // interpolant over a cell is (1/8, 3/4, 1/8) ⊗ (1/8, 3/4, 1/8) over the 3 × 3 texels around it
+        // (periodic in u, clamped in v as in `radiance`), positive wherever the radiance is.
+        const K: [f32; 3] = [0.125, 0.75, 0.125];
         let mut vals = Vec::with_capacity(w * h);
         for y in 0..h {
             let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
             for x in 0..w {
-                // the luminance of the radiance itself: a coloured `scale` changes which texels are bright
-                let l = crate::math::luminance(map.pixels[y * w + x] * scale).max(0.0);
+                let mut l = 0.0;
+                for (dy, ky) in K.iter().enumerate() {
+                    for (dx, kx) in K.iter().enumerate() {
+                        l += ky * kx * lum(x as i64 + dx as i64 - 1, y as i64 + dy as i64 - 1);
+                    }
+                }
                 vals.push(l * sin_t);
             }
         }
