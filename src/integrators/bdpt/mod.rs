@@ -112,7 +112,14 @@ pub fn sample(
     let record = ts.aux.enabled();
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
-        for s in 0..=buf.light.len() {
+        // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
+        // must not be skipped when emission sampling failed (e.g. drew a direction of zero radiance)
+        let s_max = if t >= 2 {
+            buf.light.len().max(1)
+        } else {
+            buf.light.len()
+        };
+        for s in 0..=s_max {
             let k = s + t - 1;
             if k < 1 || k > max_depth as usize {
                 continue;
