@@ -43,11 +43,29 @@ fn sky_map() -> Arc<veach::texture::Image> {
     Arc::new(common::scenes::procedural_sky(32, 16))
 }
 
+/// A map that is black but for a 2 × 2-texel sun: its bilinear radiance reaches half a texel into the black
+/// texels around the sun, which emission sampling must therefore cover.
+fn sun_only_map() -> Arc<veach::texture::Image> {
+    let (w, h) = (32u32, 16u32);
+    let mut pixels = vec![Rgb::ZERO; (w * h) as usize];
+    for y in 4..6 {
+        for x in 19..21 {
+            pixels[(y * w + x) as usize] = Rgb::new(60.0, 50.0, 35.0);
+        }
+    }
+    Arc::new(veach::texture::Image {
+        width: w,
+        height: h,
+        pixels,
+    })
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Lighting {
     Constant,
     Directional,
     Map,
+    SunOnlyMap,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,6 +99,7 @@ fn build(geometry: Geometry, lighting: Lighting) -> Scene {
         Lighting::Constant => b.environment(None, SKY, Mat3::IDENTITY),
         Lighting::Directional => b.directional_light(sun_dir(), SUN_E),
         Lighting::Map => b.environment(Some(sky_map()), Rgb::new(1.0, 0.9, 1.1), map_rotation()),
+        Lighting::SunOnlyMap => b.environment(Some(sun_only_map()), Rgb::ONE, map_rotation()),
     }
     b.build().unwrap()
 }
@@ -158,10 +177,13 @@ struct Estimates {
     classes: Vec<Class>,
 }
 
+/// Independent renders per estimate: many small blocks rather than a few large ones (the same cost), so
+/// that standard errors come with 63 degrees of freedom and 4σ means what it says over the ~100
+/// comparisons of this file (with 16 blocks a 4σ excursion has odds of 1e-3 each).
+const BLOCKS: usize = 64;
 /// Samples per pixel of each block: the light tracer's samples are cheaper and spread over the image.
-const SPP_CAMERA: u32 = 128;
-const SPP_LIGHT: u32 = 1024;
-const BLOCKS: usize = 16;
+const SPP_CAMERA: u32 = 32;
+const SPP_LIGHT: u32 = 256;
 
 fn scene_has_map(scene: &Scene) -> bool {
     scene.environment.is_some_and(|i| {
@@ -396,6 +418,27 @@ fn ground_under_environment_map_matches_quadrature() {
         }
     }
     check_agreement(&e, "ground, environment map");
+}
+
+#[test]
+fn ground_under_a_sun_only_map_matches_quadrature() {
+    let scene = build(Geometry::Ground, Lighting::SunOnlyMap);
+    let expected = ground_radiance_under(&scene);
+    assert!(expected > 0.1);
+    let e = estimate(&scene, 3, 8);
+    for r in 0..4 {
+        eprintln!(
+            "q{r}: path {:?} light {:?} bdpt {:?}",
+            e.path[r], e.light[r], e.bdpt[r]
+        );
+    }
+    for r in 0..4 {
+        for (m, est) in [(&e.path, "path"), (&e.light, "light"), (&e.bdpt, "bdpt")] {
+            assert_resolves(&m[r], est);
+            assert_expected(&m[r], expected, &format!("{est}, quadrant {r}"));
+        }
+    }
+    check_agreement(&e, "ground, sun-only map");
 }
 
 #[test]
