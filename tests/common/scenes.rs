@@ -274,3 +274,84 @@ pub fn ground_and_sphere(
     );
     b
 }
+
+/// An open box [-1, 1]³ without its front wall (+z): white floor, ceiling and back wall, a red left and a
+/// green right wall (diffuse, normals into the box), a square light of half-size `light_half` just below
+/// the ceiling facing down with radiance `le`, and a pinhole camera at (0, 0, 3.6) looking at the centre
+/// (vertical field of view 40°, `res` × `res`). Returns the builder, for tests to add objects.
+pub fn open_box(res: u32, light_half: f32, le: f32) -> SceneBuilder {
+    let mut b = SceneBuilder::new();
+    let white = b.material(Material::diffuse("white", Vec3::splat(0.7)));
+    let red = b.material(Material::diffuse("red", Vec3::new(0.65, 0.1, 0.08)));
+    let green = b.material(Material::diffuse("green", Vec3::new(0.12, 0.55, 0.1)));
+    let walls = [
+        (
+            "floor",
+            [-1.0, -1.0, 1.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 0.0, -2.0],
+            white,
+        ),
+        (
+            "ceiling",
+            [-1.0, 1.0, -1.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 0.0, 2.0],
+            white,
+        ),
+        (
+            "back",
+            [-1.0, -1.0, -1.0],
+            [2.0, 0.0, 0.0],
+            [0.0, 2.0, 0.0],
+            white,
+        ),
+        (
+            "left",
+            [-1.0, -1.0, 1.0],
+            [0.0, 0.0, -2.0],
+            [0.0, 2.0, 0.0],
+            red,
+        ),
+        (
+            "right",
+            [1.0, -1.0, -1.0],
+            [0.0, 0.0, 2.0],
+            [0.0, 2.0, 0.0],
+            green,
+        ),
+    ];
+    for (name, c, u, v, m) in walls {
+        b.mesh(
+            name,
+            Mesh::quad(Vec3::from(c), Vec3::from(u), Vec3::from(v)),
+            m,
+            None,
+        );
+    }
+    let l = light_half;
+    b.mesh(
+        "light",
+        Mesh::quad(
+            Vec3::new(-l, 0.99, -l),
+            Vec3::new(2.0 * l, 0.0, 0.0),
+            Vec3::new(0.0, 0.0, 2.0 * l),
+        ),
+        white,
+        emission(le),
+    );
+    b.camera(
+        Camera::new(
+            Vec3::new(0.0, 0.0, 3.6),
+            Vec3::ZERO,
+            Vec3::Y,
+            40.0,
+            res,
+            res,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    b
+}
