@@ -355,3 +355,35 @@ pub fn open_box(res: u32, light_half: f32, le: f32) -> SceneBuilder {
     );
     b
 }
+
+/// A flat square grid of `n` × `n` quads at height `y` (half-size `half`, geometric normal +y) whose vertex
+/// normals are tilted away from +y by a smooth deterministic pattern of strength `tilt` (0: flat): shading
+/// normals that disagree with the geometry everywhere, as a bump-mapped floor does.
+pub fn bumpy_grid(y: f32, half: f32, n: u32, tilt: f32) -> Mesh {
+    let mut m = Mesh {
+        normals: Some(Vec::new()),
+        ..Default::default()
+    };
+    for j in 0..=n {
+        for i in 0..=n {
+            let x = -half + 2.0 * half * i as f32 / n as f32;
+            let z = -half + 2.0 * half * j as f32 / n as f32;
+            m.positions.push(Vec3::new(x, y, z));
+            let t = Vec3::new((2.3 * x + 1.1 * z).sin(), 0.0, (1.7 * x - 2.9 * z).cos());
+            m.normals
+                .as_mut()
+                .unwrap()
+                .push((Vec3::Y + tilt * t).normalize());
+        }
+    }
+    let row = n + 1;
+    for j in 0..n {
+        for i in 0..n {
+            let a = j * row + i;
+            // (a, a + row, a + 1) winds counter-clockwise seen from +y
+            m.indices.push([a, a + row, a + 1]);
+            m.indices.push([a + 1, a + row, a + row + 1]);
+        }
+    }
+    m
+}
