@@ -191,6 +191,20 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
     b.build().unwrap()
 }
 
+/// Gives the shape named `shape` a material of its own, after the scene is built (materials enter only at
+/// shading time, so geometry, lights and the BVH are unaffected). Lets a test run one scene with several
+/// materials on one object, e.g. `set_material(&mut s, "smooth sphere", m)`. Panics if no shape has that name.
+pub fn set_material(scene: &mut Scene, shape: &str, m: Material) {
+    let id = scene.materials.len() as u32;
+    scene.materials.push(m);
+    let s = scene
+        .shapes
+        .iter_mut()
+        .find(|s| s.name == shape)
+        .unwrap_or_else(|| panic!("no shape named {shape:?}"));
+    s.material = id;
+}
+
 /// A small procedural lat-long sky (Mitsuba's envmap layout: row 0 is the top, +y): a smooth, strictly
 /// positive gradient (bluer and brighter toward the zenith, varying with azimuth) with a bright 2 × 2-texel
 /// "sun" about 200 times the sky, so importance sampling by luminance matters. `width` ≥ 8, `height` ≥ 4.
