@@ -112,11 +112,31 @@ impl EnvironmentLight {
         sphere: SceneSphere,
     ) -> Self {
         let (w, h) = (map.width as usize, map.height as usize);
+        // the luminance of the radiance itself: a coloured `scale` changes which texels are bright
+        let lum = |x: i64, y: i64| {
+            let (x, y) = (
+                x.rem_euclid(w as i64) as usize,
+                y.clamp(0, h as i64 - 1) as usize,
+            );
+            crate::math::luminance(map.pixels[y * w + x] * scale).max(0.0)
+        };
+        // Each texel's cell is weighted by the mean of the radiance over it, not by the texel alone: the
+        // bilinear lookup reaches half a texel into the neighbours, so a black texel next to a bright one
+        // still emits, and a density of zero there lost that light for every strategy that starts on the
+        // light (a sun-only map lit the ground 23% too dark in the light tracer). The mean of the
+        // interpolant over a cell is (1/8, 3/4, 1/8) ⊗ (1/8, 3/4, 1/8) over the 3 × 3 texels around it
+        // (periodic in u, clamped in v as in `radiance`), positive wherever the radiance is.
+        const K: [f32; 3] = [0.125, 0.75, 0.125];
         let mut vals = Vec::with_capacity(w * h);
         for y in 0..h {
             let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
             for x in 0..w {
-                let l = crate::math::luminance(map.pixels[y * w + x]).max(0.0);
+                let mut l = 0.0;
+                for (dy, ky) in K.iter().enumerate() {
+                    for (dx, kx) in K.iter().enumerate() {
+                        l += ky * kx * lum(x as i64 + dx as i64 - 1, y as i64 + dy as i64 - 1);
+                    }
+                }
                 vals.push(l * sin_t);
             }
         }
@@ -134,7 +154,9 @@ impl EnvironmentLight {
     fn uv(&self, w: Vec3) -> Vec2 {
         let d = self.to_local * w;
         let u = (d.x.atan2(-d.z) / (2.0 * PI)).rem_euclid(1.0);
-        let v = d.y.clamp(-1.0, 1.0).acos() / PI;
+        // θ from atan2, not acos(y): acos loses precision near the poles, where the density's 1 / sin θ
+        // then disagreed with the one `sample_dir` returned (and fell to zero for sampled directions)
+        let v = d.x.hypot(d.z).atan2(d.y) / PI;
         Vec2::new(u, v)
     }
 
@@ -154,8 +176,12 @@ impl EnvironmentLight {
             None => self.scale,
             Some(m) => {
                 let uv = self.uv(w);
+                // no wrap-around across the poles: within half a row of a pole, the edge row alone (the
+                // texture lookup repeats in v, which blended the zenith with the bottom row)
+                let half_row = 0.5 / m.height as f32;
+                let v = uv.y.clamp(half_row, 1.0 - half_row);
                 // the map's v = 0 is its top row; Image::lookup takes v = 0 at the bottom
-                m.lookup(Vec2::new(uv.x, 1.0 - uv.y)) * self.scale
+                m.lookup(Vec2::new(uv.x, 1.0 - v)) * self.scale
             }
         }
     }
@@ -220,22 +246,44 @@ impl EnvironmentLight {
         })
     }
 
-    /// Flux through the bounding disk: π R² ∫ L(ω) dω.
+    /// Flux through the bounding disk: π R² ∫ L(ω) dω, exactly for the radiance [`Self::radiance`] returns.
     pub fn power(&self) -> Rgb {
         let area = PI * self.sphere.radius * self.sphere.radius;
         match &self.map {
             None => self.scale * 4.0 * PI * area,
             Some(m) => {
+                // dω = 2π² sin(πv) du dv. The lookup is linear in u between texel centres and periodic, so a
+                // row integrates over u to its mean; in v it is linear between row centres v_y = (y + ½)/h and
+                // constant beyond the edge rows' centres. So ∫ L dω = 2π² Σ_y mean_y · ∫ hat_y(v) sin(πv) dv,
+                // with the hat functions' integrals in closed form (the midpoint rule in θ is off by O(1/h²),
+                // 0.2% for a 16-row map).
                 let (w, h) = (m.width as usize, m.height as usize);
-                let mut sum = Rgb::ZERO;
-                for y in 0..h {
-                    let sin_t = (PI * (y as f32 + 0.5) / h as f32).sin();
-                    for x in 0..w {
-                        sum += m.pixels[y * w + x] * sin_t;
-                    }
+                let pi = std::f64::consts::PI;
+                let vc = |y: usize| (y as f64 + 0.5) / h as f64;
+                // ∫_a^b sin(πv) dv, and ∫_a^b (v − a)/(b − a) · sin(πv) dv
+                let flat = |a: f64, b: f64| ((pi * a).cos() - (pi * b).cos()) / pi;
+                let ramp = |a: f64, b: f64| {
+                    (-(b - a) * (pi * b).cos() / pi + ((pi * b).sin() - (pi * a).sin()) / (pi * pi))
+                        / (b - a)
+                };
+                let mut weight = vec![0.0f64; h];
+                weight[0] += flat(0.0, vc(0));
+                weight[h - 1] += flat(vc(h - 1), 1.0);
+                for y in 0..h - 1 {
+                    let (a, b) = (vc(y), vc(y + 1));
+                    let r = ramp(a, b);
+                    weight[y] += flat(a, b) - r;
+                    weight[y + 1] += r;
                 }
-                // dω = sin θ dθ dφ = 2π² sin θ du dv
-                sum * (2.0 * PI * PI / (w * h) as f32) * self.scale * area
+                let mut sum = glam::DVec3::ZERO;
+                for (y, wy) in weight.iter().enumerate() {
+                    let row: glam::DVec3 = m.pixels[y * w..(y + 1) * w]
+                        .iter()
+                        .map(|p| p.as_dvec3())
+                        .sum();
+                    sum += row * (*wy / w as f64);
+                }
+                (sum * (2.0 * pi * pi)).as_vec3() * self.scale * area
             }
         }
     }
