@@ -18,7 +18,7 @@
 //! 5% less transmission through smooth glass at 7σ (the caustic region, path vs light).
 mod common;
 
-use common::{assert_agree, settings, MeanStderr};
+use common::{settings, MeanStderr};
 use glam::{Vec2, Vec3};
 use veach::bsdf::ConductorFresnel;
 use veach::geometry::Sphere;
@@ -199,16 +199,7 @@ fn cell(x: u32, y: u32) -> usize {
 }
 
 fn assert_agree_resolved(a: &MeanStderr, b: &MeanStderr, what: &str) {
-    let s = (a.stderr * a.stderr + b.stderr * b.stderr).sqrt();
-    assert!(
-        K_SIGMA * s <= RESOLVE * a.mean.abs().max(b.mean.abs()),
-        "{what}: {:.5} ± {:.5} vs {:.5} ± {:.5} is too noisy for the comparison to matter",
-        a.mean,
-        a.stderr,
-        b.mean,
-        b.stderr
-    );
-    assert_agree(a, b, K_SIGMA, what);
+    common::assert_agree_resolved(a, b, K_SIGMA, RESOLVE, what);
 }
 
 /// Renders the three estimators and compares them: path vs BDPT on every region, all three on the pixels

@@ -16,7 +16,7 @@
 //! within 4 combined standard errors, after asserting the errors are small enough for that to matter.
 mod common;
 
-use common::{assert_agree, settings, MeanStderr};
+use common::{settings, MeanStderr};
 use glam::{Mat3, Vec2, Vec3};
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -241,16 +241,7 @@ fn assert_resolves(m: &MeanStderr, what: &str) {
 
 /// `assert_agree` after checking that the combined error resolves a bias of `RESOLVE`.
 fn assert_agree_resolved(a: &MeanStderr, b: &MeanStderr, what: &str) {
-    let s = (a.stderr * a.stderr + b.stderr * b.stderr).sqrt();
-    assert!(
-        K_SIGMA * s <= RESOLVE * a.mean.abs().max(b.mean.abs()),
-        "{what}: {:.5} ± {:.5} vs {:.5} ± {:.5} is too noisy for the comparison to matter",
-        a.mean,
-        a.stderr,
-        b.mean,
-        b.stderr
-    );
-    assert_agree(a, b, K_SIGMA, what);
+    common::assert_agree_resolved(a, b, K_SIGMA, RESOLVE, what);
 }
 
 /// |mean − expected| ≤ 4σ, with a floor of f32 rounding (some estimators here have zero variance).

@@ -19,7 +19,7 @@
 //! its normals tilt every way, and the factor averages out over a region.)
 mod common;
 
-use common::{assert_agree, scenes, settings, MeanStderr};
+use common::{scenes, settings, MeanStderr};
 use glam::{Vec2, Vec3};
 use veach::camera::Camera;
 use veach::geometry::Mesh;
@@ -143,16 +143,7 @@ fn region_name(r: usize) -> String {
 }
 
 fn assert_agree_resolved(a: &MeanStderr, b: &MeanStderr, what: &str) {
-    let s = (a.stderr * a.stderr + b.stderr * b.stderr).sqrt();
-    assert!(
-        K_SIGMA * s <= RESOLVE * a.mean.abs().max(b.mean.abs()),
-        "{what}: {:.5} ± {:.5} vs {:.5} ± {:.5} is too noisy for the comparison to matter",
-        a.mean,
-        a.stderr,
-        b.mean,
-        b.stderr
-    );
-    assert_agree(a, b, K_SIGMA, what);
+    common::assert_agree_resolved(a, b, K_SIGMA, RESOLVE, what);
 }
 
 fn check(lighting: Lighting, name: &str, spp_path: u32, spp_bdpt: u32, spp_light: u32) {

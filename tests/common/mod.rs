@@ -178,3 +178,18 @@ pub fn assert_regions_match(
         (e.mean - expected[i]) / e.stderr
     );
 }
+
+/// [`assert_agree`] after checking that the comparison can matter: k · sqrt(σa² + σb²) must resolve a
+/// relative bias of `resolve` of the larger mean.
+pub fn assert_agree_resolved(a: &MeanStderr, b: &MeanStderr, k: f64, resolve: f64, what: &str) {
+    let s = (a.stderr * a.stderr + b.stderr * b.stderr).sqrt();
+    assert!(
+        k * s <= resolve * a.mean.abs().max(b.mean.abs()),
+        "{what}: {:.5} ± {:.5} vs {:.5} ± {:.5} is too noisy for the comparison to matter",
+        a.mean,
+        a.stderr,
+        b.mean,
+        b.stderr
+    );
+    assert_agree(a, b, k, what);
+}
