@@ -28,6 +28,11 @@ pub fn furnace(rho: f32, le: f32, res: u32) -> Scene {
         m,
         emission(le),
     );
+    furnace_camera(b, res)
+}
+
+/// The furnaces' pinhole camera at the origin (inside the enclosure, off its centre), looking down −z.
+fn furnace_camera(mut b: SceneBuilder, res: u32) -> Scene {
     b.camera(
         Camera::new(
             Vec3::ZERO,
@@ -57,20 +62,7 @@ pub fn furnace_mesh(rho: f32, le: f32, res: u32) -> Scene {
         *n = -*n;
     }
     b.mesh("enclosure", mesh, m, emission(le));
-    b.camera(
-        Camera::new(
-            Vec3::ZERO,
-            Vec3::new(0.0, 0.0, -1.0),
-            Vec3::Y,
-            60.0,
-            res,
-            res,
-            0.0,
-            1.0,
-        )
-        .unwrap(),
-    );
-    b.build().unwrap()
+    furnace_camera(b, res)
 }
 
 /// A diffuse plane z = 0 of albedo `rho` (a large quad) under a point light of intensity `intensity` at
