@@ -104,15 +104,6 @@ impl RoughConductor {
         if wi.z <= 0.0 {
             return None;
         }
-        let pdf = self.pdf(wo, wi, mode);
-        if pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            f: self.eval(wo, wi, mode),
-            pdf,
-            delta: false,
-        })
+        BsdfSample::non_delta(wi, self.eval(wo, wi, mode), self.pdf(wo, wi, mode))
     }
 }

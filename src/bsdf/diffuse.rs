@@ -42,15 +42,10 @@ impl Diffuse {
             return None;
         }
         let wi = square_to_cosine_hemisphere(u);
-        let pdf = square_to_cosine_hemisphere_pdf(wi);
-        if pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
+        BsdfSample::non_delta(
             wi,
-            f: self.albedo * FRAC_1_PI,
-            pdf,
-            delta: false,
-        })
+            self.albedo * FRAC_1_PI,
+            square_to_cosine_hemisphere_pdf(wi),
+        )
     }
 }

@@ -46,6 +46,20 @@ pub struct BsdfSample {
     pub delta: bool,
 }
 
+impl BsdfSample {
+    /// A sample of a non-delta lobe, or None when its density is zero or not finite (such a sample cannot
+    /// be weighted by f · cos / pdf).
+    #[inline]
+    pub fn non_delta(wi: Vec3, f: Rgb, pdf: f32) -> Option<Self> {
+        (pdf > 0.0 && pdf.is_finite()).then_some(BsdfSample {
+            wi,
+            f,
+            pdf,
+            delta: false,
+        })
+    }
+}
+
 /// The closed set of BxDFs (static dispatch; one file per variant).
 #[derive(Clone, Copy, Debug)]
 pub enum Bsdf {

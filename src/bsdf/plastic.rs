@@ -71,14 +71,6 @@ impl Plastic {
         }
         let wi = square_to_cosine_hemisphere(u);
         let pdf = (1.0 - ps) * square_to_cosine_hemisphere_pdf(wi);
-        if pdf <= 0.0 {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            f: self.eval(wo, wi, mode),
-            pdf,
-            delta: false,
-        })
+        BsdfSample::non_delta(wi, self.eval(wo, wi, mode), pdf)
     }
 }

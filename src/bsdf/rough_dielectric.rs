@@ -109,15 +109,6 @@ impl RoughDielectric {
             }
             wi
         };
-        let pdf = self.pdf(wo, wi, mode);
-        if pdf <= 0.0 || !pdf.is_finite() {
-            return None;
-        }
-        Some(BsdfSample {
-            wi,
-            f: self.eval(wo, wi, mode),
-            pdf,
-            delta: false,
-        })
+        BsdfSample::non_delta(wi, self.eval(wo, wi, mode), self.pdf(wo, wi, mode))
     }
 }
