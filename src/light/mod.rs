@@ -173,6 +173,14 @@ impl Light {
         matches!(self, Light::Directional(_))
     }
 
+    /// True if light tracing may join this light's own points to the lens (strategy (1, 1)): not for lights
+    /// at a point, which no camera ray can see either (so every integrator shows them alike, as pbrt and
+    /// Mitsuba do), nor for lights at infinity, whose endpoint is a direction.
+    #[inline]
+    pub fn visible_to_lens(&self) -> bool {
+        !self.is_delta_position() && !self.is_infinite()
+    }
+
     /// True for lights at infinity.
     #[inline]
     pub fn is_infinite(&self) -> bool {

@@ -52,12 +52,10 @@ pub fn connect(
         if !a.is_connectible() {
             return None;
         }
-        // a point light seen directly (1, 1): no camera path can hit it (s = 0 is impossible), so the path
-        // tracer never shows it; keep point lights invisible to the camera in every integrator (as pbrt and
-        // Mitsuba do) rather than splatting them as bright pixels only the light tracer and BDPT would have
+        // (1, 1): the light's own point seen by the lens, only for lights the camera could see
         if s == 1
             && a.light_index()
-                .is_some_and(|l| scene.lights[l as usize].is_delta_position())
+                .is_some_and(|l| !scene.lights[l as usize].visible_to_lens())
         {
             return None;
         }

@@ -149,12 +149,12 @@ pub fn weight(
     e[0].p_light = 1.0;
     e[1].p_light = p_l1;
     e[0].delta = false; // a point light is connectible; its delta position rules out i = 0 below
-    let (z0_unhittable, z0_infinite) = match &z(0).kind {
+    let (z0_unhittable, z0_lens_invisible) = match &z(0).kind {
         VertexKind::Light { light } => {
             let l = &scene.lights[*light as usize];
             (
                 l.is_delta_position() || l.is_delta_direction(),
-                z(0).infinite,
+                !l.visible_to_lens(),
             )
         }
         _ => (false, false),
@@ -174,8 +174,8 @@ pub fn weight(
     let valid = |i: usize| -> bool {
         if i == 0 {
             !z0_unhittable && !e[0].delta
-        } else if i == 1 && k == 1 && z0_infinite {
-            false // (1, 1): a light at infinity is not joined to the lens
+        } else if i == 1 && k == 1 && z0_lens_invisible {
+            false // (1, 1) is not used for lights at a point or at infinity (see Light::visible_to_lens)
         } else {
             !e[i - 1].delta && !e[i].delta
         }

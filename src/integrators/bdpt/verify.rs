@@ -122,7 +122,8 @@ pub fn all_weights(scene: &Scene, z: &[Vertex], heuristic: MisHeuristic) -> Vec<
             // z_0 is an endpoint (never specular as such), z_k the lens
             let left_delta = s >= 2 && z[s - 1].delta;
             let right_delta = s >= 1 && s < k && z[s].delta;
-            if (s == 0 && z0_point) || left_delta || right_delta {
+            let lens_invisible = matches!(&z[0].kind, VertexKind::Light { light } if !scene.lights[*light as usize].visible_to_lens());
+            if (s == 0 && z0_point) || (s == 1 && k == 1 && lens_invisible) || left_delta || right_delta {
                 return None;
             }
             let (light, cam) = split(scene, z, s)?;
