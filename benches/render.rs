@@ -3,11 +3,18 @@
 //! - `render/path` and `render/bdpt`: camera samples per second of a whole `veach::render::render` call
 //!   (4 spp per iteration, i.e. 16,384 camera samples; BDPT also traces one light subpath per sample), on
 //!   1 and 2 threads. The rayon pool is built inside every call, as the CLI does (well under 1 % here).
-//! - `bdpt_mis/weight`: `veach::integrators::bdpt::mis::weight` alone (balance heuristic), over the
+//! - `bdpt_mis/walk` and `bdpt_mis/recursive`: the MIS weights alone (balance heuristic), over the
 //!   subpaths and connections of one BDPT sample per pixel, generated before timing exactly as
-//!   `bdpt::sample` makes them (the resampled endpoint of s = 1 and t = 1 substituted as
-//!   `bdpt::weight_with_endpoint` does). Throughput is in weights per second; the number of weights per
-//!   camera sample is printed, so the share of BDPT time spent in MIS weights can be worked out.
+//!   `bdpt::sample` makes them: the reference walk (`bdpt::weight_with_endpoint_walk`, O(k) per weight) and
+//!   the renderer's O(1) weights from partial sums (`bdpt::weight_with_endpoint`, with the partial sums of
+//!   each subpath pair accumulated inside the timed loop, once per sample as the renderer does). Throughput
+//!   is in weights per second; the number of weights per camera sample is printed.
+//! - `sample/{path,bdpt}/SCENE`: one camera sample per pixel of every gallery scene (32 pixels wide) through
+//!   `integrators::sample_pixel`, without the film and the thread pool: samples per second.
+//! - `bsdf/{construct,sample,eval,pdf}` and `light/sample_li`: the surface kernels at the first hits of
+//!   the camera rays of every gallery scene (all their materials and lights): building the BSDF from the
+//!   material (`Scene::bsdf`), sampling it, evaluating f and the density pair toward a fixed direction set,
+//!   and next-event light sampling (`direct::sample_light`). Throughput is in calls per second.
 //!
 //! Run: `cargo bench --bench render` (filter with e.g. `cargo bench --bench render -- bdpt_mis`); prefix
 //! `VEACH_BENCH_CLOCK=cpu` to measure process CPU time instead of wall time (see benches/common).
@@ -19,9 +26,11 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use glam::Vec2;
 use std::hint::black_box;
 use std::path::Path;
+use veach::bsdf::TransportMode;
+use veach::geometry::SurfaceInteraction;
 use veach::integrators::bdpt::vertex::Vertex;
-use veach::integrators::bdpt::{connect, mis, subpath};
-use veach::integrators::{IntegratorKind, IntegratorSettings, ThreadState};
+use veach::integrators::bdpt::{self, connect, subpath, BdptBuffers};
+use veach::integrators::{direct, sample_pixel, IntegratorKind, IntegratorSettings, ThreadState};
 use veach::render::{render, RenderSettings};
 use veach::sampling::{MisHeuristic, Sampler};
 use veach::scene::Scene;
@@ -141,42 +150,32 @@ fn prepare(scene: &Scene, settings: &IntegratorSettings) -> Vec<Prepared> {
     out
 }
 
-/// The MIS weights of every prepared connection, summed.
+/// The MIS weights of every prepared connection, summed: by the reference walk, or (`recursive`) from the
+/// partial sums, accumulated once per sample as `bdpt::sample` does.
 fn all_weights(
     scene: &Scene,
-    heuristic: MisHeuristic,
+    settings: &IntegratorSettings,
     prepared: &mut [Prepared],
-    scratch: &mut mis::MisScratch,
+    buf: &mut BdptBuffers,
+    recursive: bool,
 ) -> f64 {
     let mut sum = 0.0f64;
     for p in prepared.iter_mut() {
-        let Prepared { cam, light, conns } = p;
-        for (s, t, sampled) in conns.iter() {
-            let (s, t) = (*s, *t);
-            let w = match sampled {
-                Some(v) if t == 1 => {
-                    let saved = std::mem::replace(&mut cam[0], *v);
-                    let w = mis::weight(scene, light, cam, s, t, heuristic, scratch);
-                    cam[0] = saved;
-                    w
-                }
-                Some(v) if s == 1 => {
-                    let pushed = light.is_empty();
-                    if pushed {
-                        light.push(*v);
-                    }
-                    let saved = std::mem::replace(&mut light[0], *v);
-                    let w = mis::weight(scene, light, cam, s, t, heuristic, scratch);
-                    light[0] = saved;
-                    if pushed {
-                        light.pop();
-                    }
-                    w
-                }
-                _ => mis::weight(scene, light, cam, s, t, heuristic, scratch),
+        std::mem::swap(&mut buf.cam, &mut p.cam);
+        std::mem::swap(&mut buf.light, &mut p.light);
+        if recursive {
+            buf.prepare_mis(scene, settings.mis);
+        }
+        for (s, t, sampled) in p.conns.iter() {
+            let w = if recursive {
+                bdpt::weight_with_endpoint(scene, settings, buf, *s, *t, sampled.as_ref())
+            } else {
+                bdpt::weight_with_endpoint_walk(scene, settings, buf, *s, *t, sampled.as_ref())
             };
             sum += w as f64;
         }
+        std::mem::swap(&mut buf.cam, &mut p.cam);
+        std::mem::swap(&mut buf.light, &mut p.light);
     }
     sum
 }
@@ -196,20 +195,179 @@ fn bench_mis<M: Measurement>(c: &mut Criterion<M>) {
         cam_v as f64 / samples as f64,
         light_v as f64 / samples as f64
     );
-    let mut scratch = mis::MisScratch::default();
+    let mut buf = BdptBuffers::new(settings.max_depth);
     let mut g = c.benchmark_group(common::group_name("bdpt_mis"));
     g.throughput(Throughput::Elements(weights as u64));
-    g.bench_function("weight", |b| {
+    for (name, recursive) in [("walk", false), ("recursive", true)] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                black_box(all_weights(
+                    &scene,
+                    &settings,
+                    &mut prepared,
+                    &mut buf,
+                    recursive,
+                ))
+            })
+        });
+    }
+    g.finish();
+}
+
+/// The gallery scenes (`scenes/*.json` but the format example), 32 pixels wide.
+fn gallery() -> Vec<(String, Scene)> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .expect("scenes/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json") && !p.ends_with("example.json"))
+        .collect();
+    paths.sort();
+    paths
+        .into_iter()
+        .map(|p| {
+            let (mut scene, _) = veach::scene_file::load(&p).expect("load a gallery scene");
+            let (w, h) = (scene.camera.width, scene.camera.height);
+            let h = ((32.0 * h as f64 / w as f64).round() as u32).max(1);
+            scene.camera = scene.camera.with_resolution(32, h).expect("resolution");
+            (p.file_stem().unwrap().to_string_lossy().into_owned(), scene)
+        })
+        .collect()
+}
+
+fn bench_samples<M: Measurement>(c: &mut Criterion<M>) {
+    let mut g = c.benchmark_group(common::group_name("sample"));
+    for (name, scene) in gallery() {
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        g.throughput(Throughput::Elements((w * h) as u64));
+        for kind in [IntegratorKind::Path, IntegratorKind::Bdpt] {
+            let settings = integrator(&scene, kind);
+            let mut ts = ThreadState::new(&scene, &settings);
+            let mut pass = 0u64;
+            g.bench_function(BenchmarkId::new(kind.name(), &name), |b| {
+                b.iter(|| {
+                    let mut sum = veach::math::Rgb::ZERO;
+                    for py in 0..h {
+                        for px in 0..w {
+                            let pixel = (py * w + px) as u64;
+                            let mut sampler = Sampler::new(0, pixel, pass, 0);
+                            let mut light_sampler = Sampler::new(0, pixel, pass, 1);
+                            sum += sample_pixel(
+                                &scene,
+                                &settings,
+                                px,
+                                py,
+                                &mut sampler,
+                                &mut light_sampler,
+                                &mut ts,
+                            );
+                        }
+                    }
+                    pass += 1;
+                    black_box(sum)
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// The first hit of every pixel's central camera ray in every gallery scene, with the direction back to the
+/// camera.
+fn first_hits() -> Vec<(usize, SurfaceInteraction, glam::Vec3)> {
+    let scenes = gallery();
+    let mut out = Vec::new();
+    for (i, (_, scene)) in scenes.iter().enumerate() {
+        for py in 0..scene.camera.height {
+            for px in 0..scene.camera.width {
+                let r = Vec2::new(px as f32 + 0.5, py as f32 + 0.5);
+                let ray = scene.camera.generate_ray(r, Vec2::splat(0.5));
+                if let Some(si) = scene.intersect(&ray) {
+                    out.push((i, si, -ray.d));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn bench_surface<M: Measurement>(c: &mut Criterion<M>) {
+    let scenes: Vec<Scene> = gallery().into_iter().map(|(_, s)| s).collect();
+    let hits = first_hits();
+    let n = hits.len() as u64;
+    let bsdfs: Vec<_> = hits
+        .iter()
+        .map(|(i, si, wo)| (*i, scenes[*i].bsdf(si, *wo), *wo))
+        .collect();
+    let dirs: Vec<glam::Vec3> = (0..hits.len())
+        .map(|k| {
+            let mut s = Sampler::new(7, k as u64, 0, 0);
+            veach::sampling::warp::square_to_uniform_sphere(s.next_2d())
+        })
+        .collect();
+    let mut g = c.benchmark_group(common::group_name("bsdf"));
+    g.throughput(Throughput::Elements(n));
+    g.bench_function("construct", |b| {
         b.iter(|| {
-            black_box(all_weights(
-                &scene,
-                settings.mis,
-                &mut prepared,
-                &mut scratch,
-            ))
+            let mut acc = 0.0f32;
+            for (i, si, wo) in &hits {
+                acc += scenes[*i].bsdf(si, *wo).abs_cos(*wo);
+            }
+            black_box(acc)
+        })
+    });
+    g.bench_function("sample", |b| {
+        let mut pass = 0u64;
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for (k, (_, bsdf, wo)) in bsdfs.iter().enumerate() {
+                let mut s = Sampler::new(1, k as u64, pass, 0);
+                if let Some(bs) =
+                    bsdf.sample(*wo, s.next_1d(), s.next_2d(), TransportMode::Radiance)
+                {
+                    acc += bs.pdf;
+                }
+            }
+            pass += 1;
+            black_box(acc)
+        })
+    });
+    g.bench_function("eval", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for ((_, bsdf, wo), wi) in bsdfs.iter().zip(&dirs) {
+                acc += bsdf.eval(*wo, *wi, TransportMode::Radiance).x;
+            }
+            black_box(acc)
+        })
+    });
+    g.bench_function("pdf", |b| {
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for ((_, bsdf, wo), wi) in bsdfs.iter().zip(&dirs) {
+                acc += bsdf.pdf(*wo, *wi, TransportMode::Radiance).0;
+            }
+            black_box(acc)
+        })
+    });
+    g.finish();
+    let mut g = c.benchmark_group(common::group_name("light"));
+    g.throughput(Throughput::Elements(n));
+    g.bench_function("sample_li", |b| {
+        let mut pass = 0u64;
+        b.iter(|| {
+            let mut acc = 0.0f32;
+            for (k, (i, si, _)) in hits.iter().enumerate() {
+                let mut s = Sampler::new(2, k as u64, pass, 0);
+                if let Some(ds) = direct::sample_light(&scenes[*i], si.p, &mut s) {
+                    acc += ds.pdf();
+                }
+            }
+            pass += 1;
+            black_box(acc)
         })
     });
     g.finish();
 }
 
-bench_main!(bench_render, bench_mis);
+bench_main!(bench_render, bench_mis, bench_samples, bench_surface);

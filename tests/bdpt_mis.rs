@@ -2,7 +2,7 @@
 //!
 //! Many camera and light subpaths are traced in a test scene exactly as `bdpt::sample` traces them; every
 //! connection (s, t) that yields a contribution is formed with `connect::connect`, its weight taken with
-//! `bdpt::weight_with_endpoint` (as the renderer does), and the joined path rebuilt with `verify::joined_path`
+//! `bdpt::weight_with_endpoint` (as the renderer does, from the partial sums of `BdptBuffers::prepare_mis`), and the joined path rebuilt with `verify::joined_path`
 //! (the resampled endpoint substituted for s = 1 / t = 1). `verify::all_weights` then recomputes, from the
 //! geometry alone, the weight of every strategy that could have built that path. We check
 //! - Σ_s w_s = 1 (Veach 1997, eq. 9.4 / 10.5) for the balance, power and uniform heuristics,
@@ -317,7 +317,9 @@ fn check_scene(name: &str, scene: &Scene, seed: u64, samples: u64) -> Tally {
                 let used: Vec<f32> = settings
                     .iter()
                     .map(|st| {
-                        bdpt::weight_with_endpoint(scene, st, &mut buf, s, t, conn.sampled.as_ref())
+                        // the renderer accumulates its MIS partial sums once per subpath pair
+                        buf.prepare_mis(scene, st.mis);
+                        bdpt::weight_with_endpoint(scene, st, &buf, s, t, conn.sampled.as_ref())
                     })
                     .collect();
                 // the joined path with the resampled endpoint in place, as weight_with_endpoint sees it
@@ -478,4 +480,191 @@ fn mis_weights_sum_to_one_on_sampled_paths() {
             tally.degenerate
         );
     }
+}
+
+/// Largest allowed |w_recursive − w_walk| (weights lie in [0, 1]): the two compute the same sums of the
+/// same f32 densities in f64, in a different order, so they differ by rounding alone (f64 sums, one f32
+/// cast); a wrong term, a missed special case or a stale partial sum changes a weight by far more.
+const RECURSIVE_TOL: f64 = 1e-6;
+
+/// The scenes on which the recursive weights are compared with the walk: every gallery scene (its own
+/// depth), the test scene with every sphere material (pinhole; the first also through a thin lens), and a
+/// ground and sphere under a lat-long environment map with a directional sun (lights at infinity, both
+/// kinds).
+fn recursive_test_scenes() -> Vec<(String, Scene, u32)> {
+    let mut out = Vec::new();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "json") && !p.ends_with("example.json"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 6, "gallery scenes missing: {names:?}");
+    for p in names {
+        let (mut scene, _) = veach::scene_file::load(&p).unwrap();
+        scene.camera = scene.camera.with_resolution(16, 12).unwrap();
+        let depth = scene.defaults.max_depth;
+        out.push((
+            p.file_stem().unwrap().to_string_lossy().into_owned(),
+            scene,
+            depth,
+        ));
+    }
+    for (i, make) in SPHERE_MATERIALS.iter().enumerate() {
+        let m = make();
+        let name = format!("test scene, sphere {:?}", m.name);
+        out.push((name, test_scene(m, false), MAX_DEPTH + 4));
+        if i == 0 {
+            out.push((
+                "test scene, thin lens".into(),
+                test_scene(make(), true),
+                MAX_DEPTH + 4,
+            ));
+        }
+    }
+    let mut b = scenes::ground_and_sphere(
+        0.6,
+        2.5,
+        Some((Vec3::new(0.3, 1.0, 0.2), 0.8)),
+        4.0,
+        50.0,
+        16,
+    );
+    b.environment(
+        Some(std::sync::Arc::new(scenes::procedural_sky(32, 16))),
+        veach::math::Rgb::new(1.0, 0.9, 1.1),
+        glam::Mat3::from_rotation_y(0.7),
+    );
+    b.directional_light(
+        Vec3::new(0.45, 0.8, -0.3).normalize(),
+        veach::math::Rgb::splat(2.0),
+    );
+    // looking at the sphere across the ground, with the horizon and the sky in view: the camera sees the
+    // environment directly (s = 0, t = 2 on a light the lens cannot see through (1, 1))
+    b.camera(
+        Camera::new(
+            Vec3::new(0.0, 1.2, 4.0),
+            Vec3::new(0.3, 1.0, 0.2),
+            Vec3::Y,
+            60.0,
+            16,
+            12,
+            0.0,
+            1.0,
+        )
+        .unwrap(),
+    );
+    out.push((
+        "ground and sphere, map and sun".into(),
+        b.build().unwrap(),
+        8,
+    ));
+    out
+}
+
+/// The O(1) weights the renderer uses (`mis_recursive`, from per-subpath partial sums) equal those of the
+/// reference walk (`mis::weight`, O(k)) on every connection of many sampled subpath pairs, for all three
+/// heuristics, in every gallery scene, with every material and with lights at infinity.
+#[test]
+fn recursive_weights_equal_the_walk() {
+    let mut total = 0u64;
+    for (name, scene, depth) in recursive_test_scenes() {
+        let mut worst = 0.0f64;
+        let mut count = 0u64;
+        // connections with both s ≥ 4 and t ≥ 4 exercise the partial sums on both sides
+        let mut deep = 0u64;
+        let mut ts = ThreadState::new(
+            &scene,
+            &IntegratorSettings {
+                kind: IntegratorKind::Bdpt,
+                max_depth: depth,
+                ..Default::default()
+            },
+        );
+        let mut buf = BdptBuffers::new(depth);
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        for i in 0..3000u64 {
+            let pixel = i % (w as u64 * h as u64);
+            let (px, py) = ((pixel % w as u64) as u32, (pixel / w as u64) as u32);
+            let mut sampler = Sampler::new(0xfa57, pixel, i, 0);
+            let mut light_sampler = Sampler::new(0xfa57, pixel, i, 1);
+            let raster = Vec2::new(px as f32, py as f32) + sampler.next_2d();
+            subpath::camera_subpath(
+                &scene,
+                raster,
+                depth + 1,
+                5,
+                &mut sampler,
+                &mut buf.cam,
+                &mut ts,
+            );
+            subpath::light_subpath(
+                &scene,
+                depth,
+                5,
+                &mut light_sampler,
+                &mut buf.light,
+                &mut ts,
+            );
+            for &heuristic in &HEURISTICS {
+                let st = IntegratorSettings {
+                    kind: IntegratorKind::Bdpt,
+                    max_depth: depth,
+                    mis: heuristic,
+                    ..Default::default()
+                };
+                buf.prepare_mis(&scene, heuristic);
+                for t in 1..=buf.cam.len() {
+                    for s in 0..=buf.light.len().max(1) {
+                        let k = s + t - 1;
+                        if k < 1 || k > depth as usize || (s > buf.light.len() && t < 2) {
+                            continue;
+                        }
+                        let Some(conn) = connect::connect(
+                            &scene,
+                            &buf.light,
+                            &buf.cam,
+                            s,
+                            t,
+                            &mut sampler,
+                            &mut ts.rays,
+                        ) else {
+                            continue;
+                        };
+                        let fast = bdpt::weight_with_endpoint(
+                            &scene,
+                            &st,
+                            &buf,
+                            s,
+                            t,
+                            conn.sampled.as_ref(),
+                        ) as f64;
+                        let walk = bdpt::weight_with_endpoint_walk(
+                            &scene,
+                            &st,
+                            &mut buf,
+                            s,
+                            t,
+                            conn.sampled.as_ref(),
+                        ) as f64;
+                        assert!(
+                            (fast - walk).abs() <= RECURSIVE_TOL,
+                            "{name}, sample {i}, ({s},{t}) {heuristic:?}: recursive weight {fast} but the \
+                             walk gives {walk}"
+                        );
+                        worst = worst.max((fast - walk).abs());
+                        count += 1;
+                        deep += (s >= 4 && t >= 4) as u64;
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{name}: {count} weights compared, {deep} with s, t ≥ 4; worst difference {worst:e}"
+        );
+        assert!(count >= 3000, "{name}: only {count} weights compared");
+        total += deep;
+    }
+    assert!(total >= 1000, "too few deep connections ({total})");
 }

@@ -5,11 +5,13 @@
 //! - [`vertex`]: subpath vertices with their forward and reverse densities;
 //! - [`subpath`]: the random walk shared by both directions;
 //! - [`connect`]: the unweighted contribution of one (s, t);
-//! - [`mis`]: the weight of a strategy among all that could make the same path;
+//! - [`mis`]: the weight of a strategy among all that could make the same path (the reference walk);
+//! - [`mis_recursive`]: the same weights in O(1) per connection from per-subpath partial sums (used to render);
 //! - [`verify`]: recomputes stored densities from scratch (tests and debugging).
 
 pub mod connect;
 pub mod mis;
+pub mod mis_recursive;
 pub mod subpath;
 pub mod verify;
 pub mod vertex;
@@ -26,7 +28,10 @@ use vertex::Vertex;
 pub struct BdptBuffers {
     pub cam: Vec<Vertex>,
     pub light: Vec<Vertex>,
+    /// Scratch of the reference walk ([`weight_with_endpoint_walk`]).
     pub mis: mis::MisScratch,
+    /// Partial sums of `cam` and `light` for [`weight_with_endpoint`]: see [`BdptBuffers::prepare_mis`].
+    pub prefixes: mis_recursive::MisPrefixes,
 }
 
 impl BdptBuffers {
@@ -38,13 +43,44 @@ impl BdptBuffers {
             mis: mis::MisScratch {
                 entries: Vec::with_capacity(2 * n),
             },
+            prefixes: mis_recursive::MisPrefixes::with_capacity(n),
         }
+    }
+
+    /// Accumulates the MIS partial sums of the current subpaths for `heuristic`: call it once both subpaths
+    /// are complete, before [`weight_with_endpoint`].
+    pub fn prepare_mis(&mut self, scene: &Scene, heuristic: crate::sampling::MisHeuristic) {
+        self.prefixes
+            .compute(scene, &self.light, &self.cam, heuristic);
     }
 }
 
-/// The MIS weight of (s, t) with the resampled endpoint (if any) substituted for cam[0] (t = 1: the lens
-/// point) or light[0] (s = 1, t ≥ 2: the next-event light point).
+/// The MIS weight of (s, t), with the resampled endpoint (if any) standing for cam[0] (t = 1: the lens point)
+/// or light[0] (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
+/// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`.
 pub fn weight_with_endpoint(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    buf: &BdptBuffers,
+    s: usize,
+    t: usize,
+    sampled: Option<&Vertex>,
+) -> f32 {
+    mis_recursive::weight(
+        scene,
+        &buf.light,
+        &buf.cam,
+        &buf.prefixes,
+        s,
+        t,
+        sampled,
+        settings.mis,
+    )
+}
+
+/// The same weight as [`weight_with_endpoint`] by the reference walk of [`mis::weight`] (O(k) per
+/// connection), with the resampled endpoint substituted for cam[0] / light[0]: tests compare the two.
+pub fn weight_with_endpoint_walk(
     scene: &Scene,
     settings: &IntegratorSettings,
     buf: &mut BdptBuffers,
@@ -52,7 +88,9 @@ pub fn weight_with_endpoint(
     t: usize,
     sampled: Option<&Vertex>,
 ) -> f32 {
-    let BdptBuffers { cam, light, mis } = buf;
+    let BdptBuffers {
+        cam, light, mis, ..
+    } = buf;
     match sampled {
         Some(v) if t == 1 => {
             let saved = std::mem::replace(&mut cam[0], *v);
@@ -109,6 +147,7 @@ pub fn sample(
         ts,
     );
     ts.light_paths += 1;
+    buf.prepare_mis(scene, settings.mis);
     if ts.trace.is_some() {
         trace_subpath(ts, "camera", &buf.cam);
         trace_subpath(ts, "light", &buf.light);
@@ -133,7 +172,7 @@ pub fn sample(
             else {
                 continue;
             };
-            let w = weight_with_endpoint(scene, settings, &mut buf, s, t, conn.sampled.as_ref());
+            let w = weight_with_endpoint(scene, settings, &buf, s, t, conn.sampled.as_ref());
             let c = conn.c * w;
             ts.trace(|| {
                 let to = conn
