@@ -244,8 +244,8 @@ pub fn weight(
         let r1 = ratio(pl_b, b.pdf_fwd);
         // strategy s + 1: z_s's delta flag is cleared by the connection; (1, 1) is ruled out for lights
         // the lens cannot see
-        let valid = !(s == 0 && k == 1 && end.lens_invisible) && !cam[t - 2].delta;
-        if valid {
+        let lens_rule = s == 0 && k == 1 && end.lens_invisible;
+        if !lens_rule && !cam[t - 2].delta {
             sum += h(r1 * end.lambda(s + 1, k) / own);
         }
         if t >= 3 {
