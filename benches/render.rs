@@ -14,7 +14,8 @@
 //! - `bsdf/{construct,sample,eval,pdf}` and `light/sample_li`: the surface kernels at the first hits of
 //!   the camera rays of every gallery scene (all their materials and lights): building the BSDF from the
 //!   material (`Scene::bsdf`), sampling it, evaluating f and the density pair toward a fixed direction set,
-//!   and next-event light sampling (`direct::sample_light`). Throughput is in calls per second.
+//!   and next-event light sampling (the light choice and `Light::sample_li`, as `direct::sample_light`
+//!   does). Random numbers are drawn before timing. Throughput is in calls per second.
 //!
 //! Run: `cargo bench --bench render` (filter with e.g. `cargo bench --bench render -- bdpt_mis`); prefix
 //! `VEACH_BENCH_CLOCK=cpu` to measure process CPU time instead of wall time (see benches/common).
@@ -30,7 +31,7 @@ use veach::bsdf::TransportMode;
 use veach::geometry::SurfaceInteraction;
 use veach::integrators::bdpt::vertex::Vertex;
 use veach::integrators::bdpt::{self, connect, subpath, BdptBuffers};
-use veach::integrators::{direct, sample_pixel, IntegratorKind, IntegratorSettings, ThreadState};
+use veach::integrators::{sample_pixel, IntegratorKind, IntegratorSettings, ThreadState};
 use veach::render::{render, RenderSettings};
 use veach::sampling::{MisHeuristic, Sampler};
 use veach::scene::Scene;
@@ -305,6 +306,13 @@ fn bench_surface<M: Measurement>(c: &mut Criterion<M>) {
             veach::sampling::warp::square_to_uniform_sphere(s.next_2d())
         })
         .collect();
+    // the random numbers of the sampling kernels, drawn before timing
+    let uniforms: Vec<(f32, Vec2)> = (0..hits.len())
+        .map(|k| {
+            let mut s = Sampler::new(1, k as u64, 0, 0);
+            (s.next_1d(), s.next_2d())
+        })
+        .collect();
     let mut g = c.benchmark_group(common::group_name("bsdf"));
     g.throughput(Throughput::Elements(n));
     g.bench_function("construct", |b| {
@@ -354,16 +362,17 @@ fn bench_surface<M: Measurement>(c: &mut Criterion<M>) {
     let mut g = c.benchmark_group(common::group_name("light"));
     g.throughput(Throughput::Elements(n));
     g.bench_function("sample_li", |b| {
-        let mut pass = 0u64;
+        // `direct::sample_light`'s two steps, on pre-drawn random numbers
         b.iter(|| {
             let mut acc = 0.0f32;
-            for (k, (i, si, _)) in hits.iter().enumerate() {
-                let mut s = Sampler::new(2, k as u64, pass, 0);
-                if let Some(ds) = direct::sample_light(&scenes[*i], si.p, &mut s) {
-                    acc += ds.pdf();
+            for ((i, si, _), (u1, u2)) in hits.iter().zip(&uniforms) {
+                let scene = &scenes[*i];
+                if let Some((li, pmf, _)) = scene.light_sampler.sample(*u1) {
+                    if let Some(ls) = scene.lights[li].sample_li(si.p, *u2) {
+                        acc += pmf * ls.pdf;
+                    }
                 }
             }
-            pass += 1;
             black_box(acc)
         })
     });

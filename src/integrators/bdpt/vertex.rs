@@ -204,3 +204,16 @@ pub fn light_emission_density(scene: &Scene, z0: &Vertex, z1: &Vertex) -> f32 {
     let (_, pdf_dir) = light.pdf_le(z0.ng, w);
     z0.convert_density(pdf_dir, z1)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Vertices are copied into subpath buffers and out of connections on every sample: keep one within
+    /// four 64-byte cache lines (240 bytes when written: a 180-byte kind holding the hit record and the BSDF).
+    #[test]
+    fn vertex_fits_four_cache_lines() {
+        let size = std::mem::size_of::<Vertex>();
+        assert!(size <= 256, "Vertex grew to {size} bytes");
+    }
+}
