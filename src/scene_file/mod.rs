@@ -4,6 +4,7 @@
 mod json;
 mod locate;
 mod obj;
+pub mod ply;
 
 use crate::scene::Scene;
 use std::fmt;
