@@ -273,7 +273,9 @@ fn parse_header(data: &[u8]) -> Result<Header, String> {
                     }
                 });
                 if *version != "1.0" {
-                    return Err(here(format!("unsupported format version `{version}` (expected 1.0)")));
+                    return Err(here(format!(
+                        "unsupported format version `{version}` (expected 1.0)"
+                    )));
                 }
             }
             ["element", rest @ ..] => {
@@ -281,9 +283,12 @@ fn parse_header(data: &[u8]) -> Result<Header, String> {
                     return Err(here("expected `element NAME COUNT`".into()));
                 };
                 let count: u64 = count.parse().map_err(|_| {
-                    here(format!("element count `{count}` is not a non-negative integer"))
+                    here(format!(
+                        "element count `{count}` is not a non-negative integer"
+                    ))
                 })?;
-                if (*name == "vertex" || *name == "face") && elements.iter().any(|e| e.name == *name)
+                if (*name == "vertex" || *name == "face")
+                    && elements.iter().any(|e| e.name == *name)
                 {
                     return Err(here(format!("a second `{name}` element")));
                 }
@@ -555,7 +560,10 @@ impl Body for Binary<'_> {
     }
 
     fn skip_fixed(&mut self, count: u64, size: usize) -> Result<bool, String> {
-        self.skip(Scalar::U8, (count as u128 * size as u128).min(u64::MAX as u128) as u64)?;
+        self.skip(
+            Scalar::U8,
+            (count as u128 * size as u128).min(u64::MAX as u128) as u64,
+        )?;
         Ok(true)
     }
 
@@ -666,9 +674,9 @@ impl Body for Ascii<'_> {
         let t = self.need()?;
         let text = std::str::from_utf8(t).ok();
         if ty.is_int() {
-            let v: i128 = text.and_then(|s| s.parse().ok()).ok_or_else(|| {
-                format!("`{}` is not an integer (type {})", shown(t), ty.name())
-            })?;
+            let v: i128 = text
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| format!("`{}` is not an integer (type {})", shown(t), ty.name()))?;
             let (lo, hi) = ty.int_range();
             if v < lo || v > hi {
                 return Err(format!("{v} is out of range for type {}", ty.name()));
@@ -786,8 +794,8 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
             }
         }
         // bounded preallocation: never more elements than the bytes left can hold
-        let cap = (el.count as u128)
-            .min((b.remaining() / b.min_size(&el.props).max(1)) as u128) as usize;
+        let cap =
+            (el.count as u128).min((b.remaining() / b.min_size(&el.props).max(1)) as u128) as usize;
         if el.name == "vertex" {
             mesh.positions.reserve(cap);
             if has_normals {
@@ -843,6 +851,9 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
                         }
                         poly.clear();
                         for _ in 0..len {
+                            // the place of the index itself, not of its list
+                            let at = b.pos();
+                            let err = |b: &B, m: String| fail(b, at, Some(&prop.name), m);
                             let v = b.scalar(item).map_err(|m| err(b, m))?;
                             if v < 0.0 || v >= nverts as f64 {
                                 return Err(err(
@@ -913,7 +924,11 @@ mod tests {
             ("half", 2),
         ];
         for (name, size) in cases {
-            assert_eq!(Scalar::from_name(name).map(Scalar::size), Some(size), "{name}");
+            assert_eq!(
+                Scalar::from_name(name).map(Scalar::size),
+                Some(size),
+                "{name}"
+            );
         }
         assert_eq!(Scalar::from_name("flaot"), None);
         assert!(!Scalar::from_name("float32").unwrap().is_int());
@@ -951,7 +966,10 @@ mod tests {
         .unwrap();
         assert_eq!(h.format, Format::Ascii);
         assert_eq!(h.elements.len(), 2);
-        assert_eq!((h.elements[0].name.as_str(), h.elements[0].count), ("vertex", 3));
+        assert_eq!(
+            (h.elements[0].name.as_str(), h.elements[0].count),
+            ("vertex", 3)
+        );
         assert_eq!(h.elements[1].line, 6);
         assert!(matches!(
             h.elements[1].props[0].kind,
@@ -967,14 +985,38 @@ mod tests {
         let cases: [(&[u8], &str); 10] = [
             (b"plx\n", "not a PLY file"),
             (b"", "empty"),
-            (b"ply\nformat ascii 2.0\nend_header\n", "header line 2: unsupported format version"),
-            (b"ply\nformat utf8 1.0\n", "header line 2: unknown format `utf8`"),
-            (b"ply\nformat ascii 1.0\nproperty float x\n", "header line 3: `property` before any `element`"),
-            (b"ply\nformat ascii 1.0\nelement vertex -1\n", "header line 3: element count `-1`"),
-            (b"ply\nformat ascii 1.0\nelement v 1\nproperty list float int a\n", "must be an integer type"),
-            (b"ply\nformat ascii 1.0\nelemnt vertex 1\n", "header line 3: unknown keyword `elemnt`"),
-            (b"ply\nformat ascii 1.0\nelement v 1\n\xff\xfe\n", "header line 4: not text"),
-            (b"ply\nformat ascii 1.0\nelement vertex 1\n", "no `end_header`"),
+            (
+                b"ply\nformat ascii 2.0\nend_header\n",
+                "header line 2: unsupported format version",
+            ),
+            (
+                b"ply\nformat utf8 1.0\n",
+                "header line 2: unknown format `utf8`",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nproperty float x\n",
+                "header line 3: `property` before any `element`",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nelement vertex -1\n",
+                "header line 3: element count `-1`",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nelement v 1\nproperty list float int a\n",
+                "must be an integer type",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nelemnt vertex 1\n",
+                "header line 3: unknown keyword `elemnt`",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nelement v 1\n\xff\xfe\n",
+                "header line 4: not text",
+            ),
+            (
+                b"ply\nformat ascii 1.0\nelement vertex 1\n",
+                "no `end_header`",
+            ),
         ];
         for (text, want) in cases {
             let e = parse_header(text).unwrap_err();
