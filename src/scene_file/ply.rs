@@ -449,7 +449,7 @@ trait Body {
     /// the encoding allows it; returns false when it does not (ASCII).
     fn skip_fixed(&mut self, count: u64, size: usize) -> Result<bool, String>;
     /// A position (line or byte offset) for error messages, cheap to take.
-    fn pos(&self) -> usize;
+    fn place(&self) -> usize;
     fn describe(&self, pos: usize) -> String;
     /// Bytes left: bounds every preallocation.
     fn remaining(&self) -> usize;
@@ -567,7 +567,7 @@ impl Body for Binary<'_> {
         Ok(true)
     }
 
-    fn pos(&self) -> usize {
+    fn place(&self) -> usize {
         self.pos
     }
 
@@ -712,7 +712,7 @@ impl Body for Ascii<'_> {
         Ok(false)
     }
 
-    fn pos(&self) -> usize {
+    fn place(&self) -> usize {
         self.line
     }
 
@@ -779,7 +779,7 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
             }
             if el.props.iter().all(|p| matches!(p.kind, Kind::Scalar(_))) {
                 let size = b.min_size(&el.props);
-                let start = b.pos();
+                let start = b.place();
                 let done = b.skip_fixed(el.count, size).map_err(|m| {
                     format!(
                         "element `{}` ({} of {size} byte(s) each, from {}): {m}",
@@ -816,12 +816,12 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
                     b.describe(at)
                 )
             };
-            let at = b.pos();
+            let at = b.place();
             b.begin().map_err(|m| fail(b, at, None, m))?;
             let (mut p, mut n, mut uv) = ([0f32; 3], [0f32; 3], [0f32; 2]);
             for (k, prop) in el.props.iter().enumerate() {
                 let role = roles.get(k).copied().unwrap_or(Role::Skip);
-                let at = b.pos();
+                let at = b.place();
                 let err = |b: &B, m: String| fail(b, at, Some(&prop.name), m);
                 match (prop.kind, role) {
                     (Kind::Scalar(t), Role::Skip) => b.skip(t, 1).map_err(|m| err(b, m))?,
@@ -852,7 +852,7 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
                         poly.clear();
                         for _ in 0..len {
                             // the place of the index itself, not of its list
-                            let at = b.pos();
+                            let at = b.place();
                             let err = |b: &B, m: String| fail(b, at, Some(&prop.name), m);
                             let v = b.scalar(item).map_err(|m| err(b, m))?;
                             if v < 0.0 || v >= nverts as f64 {
@@ -871,7 +871,7 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
                     }
                 }
             }
-            b.end().map_err(|m| fail(b, b.pos(), None, m))?;
+            b.end().map_err(|m| fail(b, b.place(), None, m))?;
             if el.name == "vertex" {
                 mesh.positions.push(Vec3::from(p));
                 if has_normals {
