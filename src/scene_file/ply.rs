@@ -772,8 +772,8 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
             "face" => &froles,
             _ => &[],
         };
-        let reading = !roles.is_empty();
-        if !reading {
+        let is_vertex = el.name == "vertex";
+        if roles.is_empty() {
             if el.props.is_empty() {
                 continue;
             }
@@ -796,7 +796,7 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
         // bounded preallocation: never more elements than the bytes left can hold
         let cap =
             (el.count as u128).min((b.remaining() / b.min_size(&el.props).max(1)) as u128) as usize;
-        if el.name == "vertex" {
+        if is_vertex {
             mesh.positions.reserve(cap);
             if has_normals {
                 normals.reserve(cap);
@@ -872,7 +872,7 @@ fn read_body<B: Body>(b: &mut B, h: &Header) -> Result<Mesh, String> {
                 }
             }
             b.end().map_err(|m| fail(b, b.place(), None, m))?;
-            if el.name == "vertex" {
+            if is_vertex {
                 mesh.positions.push(Vec3::from(p));
                 if has_normals {
                     normals.push(Vec3::from(n));
