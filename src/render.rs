@@ -7,7 +7,7 @@ use crate::integrators::{sample_pixel, AuxImages, IntegratorSettings, ThreadStat
 use crate::math::Rgb;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
-use crate::stats::{is_valid_contribution, BadSamples};
+use crate::stats::{BadSampleTable, BadSamples, Estimator};
 use anyhow::{anyhow, Result};
 use glam::DVec3;
 use rayon::prelude::*;
@@ -60,7 +60,10 @@ pub struct RenderStats {
     pub camera_samples: u64,
     pub light_paths: u64,
     pub rays: u64,
+    /// Rejected contributions (NaN, infinite or negative), all together.
     pub bad: BadSamples,
+    /// The same, by the estimator (path-tracer term, BDPT strategy, light-tracer splat) that formed them.
+    pub bad_by_estimator: BadSampleTable,
     pub interrupted: bool,
     pub threads: usize,
     /// Complete passes' samples per pixel rendered by this call.
@@ -269,10 +272,8 @@ pub fn render_into(
                                 &mut light_sampler,
                                 &mut ts,
                             );
-                            if is_valid_contribution(v) {
+                            if let Some(v) = ts.admit(Estimator::Sample, v) {
                                 *s += v;
-                            } else {
-                                ts.bad.record(px, py, sample_index);
                             }
                             *c += 1;
                         }
@@ -333,7 +334,7 @@ pub fn render_into(
         let ts = st.into_inner().expect("render thread state");
         stats.rays += ts.rays;
         stats.light_paths += ts.light_paths;
-        stats.bad.merge(&ts.bad);
+        stats.bad_by_estimator.merge(&ts.bad);
         if ts.aux.enabled() {
             match &mut aux {
                 Some(a) => a.merge(&ts.aux),
@@ -341,6 +342,7 @@ pub fn render_into(
             }
         }
     }
+    stats.bad = stats.bad_by_estimator.total();
     stats.camera_samples = film.count.iter().map(|&c| c as u64).sum();
     Ok((stats, aux))
 }

@@ -124,6 +124,7 @@ impl EstimatorArgs {
             rr_depth: self.rr_depth,
             mis,
             aux,
+            inject_nan: None,
         })
     }
 

@@ -4,7 +4,8 @@ use super::{
     Integrator,
 };
 use crate::film::output::{write_exr, write_png, ExrLayer};
-use crate::integrators::{AuxRequest, IntegratorKind};
+use crate::integrators::{AuxRequest, InjectedNan, IntegratorKind};
+use crate::stats::{BadSampleTable, Estimator};
 use crate::render::{render, RenderOutput, RenderSettings};
 use crate::scene::Scene;
 use anyhow::{bail, Context, Result};
@@ -51,6 +52,27 @@ pub struct RenderArgs {
     /// With --pixel: the sample index to replay (as reported for bad samples).
     #[arg(long, default_value_t = 0, requires = "pixel")]
     sample: u64,
+    /// Testing only: make one estimator's contribution NaN at one sample, `KEY@X,Y,SAMPLE`, KEY one of
+    /// `emission`, `next_event`, `environment`, `sample` or `sSTtT` (a strategy, e.g. `s2t3`).
+    #[arg(long, hide = true, value_name = "KEY@X,Y,SAMPLE", value_parser = parse_injection)]
+    inject_nan: Option<InjectedNan>,
+}
+
+fn parse_injection(text: &str) -> std::result::Result<InjectedNan, String> {
+    let bad = || format!("expected KEY@X,Y,SAMPLE (e.g. s2t3@5,4,0), got '{text}'");
+    let (key, at) = text.split_once('@').ok_or_else(bad)?;
+    let estimator = Estimator::from_key(key).ok_or_else(bad)?;
+    let mut it = at.split(',').map(|v| v.trim().parse::<u64>());
+    match (it.next(), it.next(), it.next(), it.next()) {
+        (Some(Ok(x)), Some(Ok(y)), Some(Ok(sample)), None) if x <= u32::MAX as u64 && y <= u32::MAX as u64 => {
+            Ok(InjectedNan {
+                estimator,
+                pixel: (x as u32, y as u32),
+                sample,
+            })
+        }
+        _ => Err(bad()),
+    }
 }
 
 fn parse_pixel(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -108,6 +130,9 @@ fn replay(
             "  <- BAD: would be rejected"
         }
     );
+    for line in bad_sample_lines(settings.integrator.kind, &ts.bad, None) {
+        println!("rejected: {line}");
+    }
     Ok(0)
 }
 
@@ -129,7 +154,8 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         strategies_up_to: a.strategies.as_ref().map(|_| a.strategies_depth),
         per_depth: a.per_depth.is_some(),
     };
-    let integrator = a.est.settings(&scene, kind, aux)?;
+    let mut integrator = a.est.settings(&scene, kind, aux)?;
+    integrator.inject_nan = a.inject_nan;
     let time_limit = match a.time {
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
         Some(t) => bail!("--time must be a positive number of seconds, got {t}"),
@@ -184,6 +210,9 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         write_strategies(dir, &out, &meta, w, h, a.unweighted)?;
     }
     print_summary(kind, &out, load_time);
+    for line in bad_sample_lines(kind, &out.stats.bad_by_estimator, Some(&a.scene)) {
+        eprintln!("warning:   {line}");
+    }
     eprintln!("wrote {} and {}", out_exr.display(), out_png.display());
     Ok(if out.stats.interrupted { 130 } else { 0 })
 }
@@ -213,10 +242,47 @@ pub fn print_summary(kind: IntegratorKind, out: &RenderOutput, load_time: Durati
     if out.stats.bad.count > 0 {
         let (x, y, s) = out.stats.bad.first.unwrap_or_default();
         eprintln!(
-            "warning: {} bad samples (NaN, infinite or negative) were rejected; the first at pixel ({x}, {y}), sample {s}",
-            out.stats.bad.count
+            "warning: {} bad contribution{} (NaN, infinite or negative) rejected; the first at pixel ({x}, {y}), sample {s}",
+            out.stats.bad.count,
+            if out.stats.bad.count == 1 { "" } else { "s" }
         );
     }
+}
+
+/// One line per estimator with bad samples: the estimator, the count, the first pixel and sample, and with
+/// `scene` the command that replays it.
+pub fn bad_sample_lines(
+    kind: IntegratorKind,
+    table: &BadSampleTable,
+    scene: Option<&Path>,
+) -> Vec<String> {
+    table
+        .rows()
+        .iter()
+        .map(|r| {
+            let what = match (kind, r.estimator) {
+                (IntegratorKind::Light, Estimator::Strategy { s, t }) if !r.long_strategies => {
+                    format!("light: splat of strategy (s={s}, t={t})")
+                }
+                _ if r.long_strategies => format!(
+                    "{}: strategies with s or t above {} (the first: {})",
+                    kind.name(),
+                    Estimator::MAX_STRATEGY,
+                    r.estimator.describe()
+                ),
+                (_, e) => format!("{}: {}", kind.name(), e.describe()),
+            };
+            let (x, y, s) = r.bad.first.unwrap_or_default();
+            let replay = scene.map_or(String::new(), |p| {
+                format!(" (replay: veach render {} --pixel {x},{y} --sample {s})", p.display())
+            });
+            format!(
+                "{what}: {} bad contribution{}, the first at pixel ({x}, {y}), sample {s}{replay}",
+                r.bad.count,
+                if r.bad.count == 1 { "" } else { "s" }
+            )
+        })
+        .collect()
 }
 
 /// EXR header attributes of a render.
@@ -229,7 +295,7 @@ pub fn metadata(
 ) -> Vec<(String, String)> {
     let (min_spp, max_spp) = out.film.spp_range();
     let i = &settings.integrator;
-    vec![
+    let mut meta: Vec<(String, String)> = vec![
         ("veach.version".into(), env!("CARGO_PKG_VERSION").into()),
         ("veach.scene".into(), scene_path.display().to_string()),
         ("veach.integrator".into(), i.kind.name().into()),
@@ -267,7 +333,21 @@ pub fn metadata(
             format!("{}x{}", scene.camera.width, scene.camera.height),
         ),
         ("veach.bad_samples".into(), out.stats.bad.count.to_string()),
-    ]
+    ];
+    // one attribute per estimator with bad samples, e.g. veach.bad_samples.s2t3 = "count=4 first_pixel=5,6 first_sample=7"
+    for r in out.stats.bad_by_estimator.rows() {
+        let key = if r.long_strategies {
+            "long_strategies".to_string()
+        } else {
+            r.estimator.key()
+        };
+        let (x, y, s) = r.bad.first.unwrap_or_default();
+        meta.push((
+            format!("veach.bad_samples.{key}"),
+            format!("count={} first_pixel={x},{y} first_sample={s}", r.bad.count),
+        ));
+    }
+    meta
 }
 
 fn ensure_dir(dir: &Path) -> Result<()> {

@@ -6,6 +6,7 @@ use super::bdpt::{connect, subpath};
 use super::{IntegratorSettings, ThreadState};
 use crate::sampling::Sampler;
 use crate::scene::Scene;
+use crate::stats::Estimator;
 
 /// Traces one light path and splats its camera connections.
 pub fn sample(
@@ -32,7 +33,7 @@ pub fn sample(
             let r = conn
                 .raster
                 .expect("t = 1 connections carry a raster position");
-            if ts.splat(r, conn.c) && record {
+            if ts.splat(Estimator::Strategy { s: s as u32, t: 1 }, r, conn.c) && record {
                 let i = ts.pixel_index(r);
                 ts.aux.record_strategy(s as u32, 1, i, conn.c, 1.0);
             }

@@ -19,7 +19,7 @@ pub use aux::{AuxImages, AuxRequest};
 use crate::math::Rgb;
 use crate::sampling::{MisHeuristic, Sampler};
 use crate::scene::Scene;
-use crate::stats::{is_valid_contribution, BadSamples};
+use crate::stats::{is_valid_contribution, BadSampleTable, Estimator};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum IntegratorKind {
@@ -62,6 +62,17 @@ pub struct IntegratorSettings {
     pub rr_depth: u32,
     pub mis: MisHeuristic,
     pub aux: AuxRequest,
+    /// Testing and debugging only: make one estimator's contribution NaN in one sample, to check that bad
+    /// samples are rejected, charged to the right estimator and replayable.
+    pub inject_nan: Option<InjectedNan>,
+}
+
+/// Where [`IntegratorSettings::inject_nan`] replaces a contribution by NaN.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct InjectedNan {
+    pub estimator: Estimator,
+    pub pixel: (u32, u32),
+    pub sample: u64,
 }
 
 impl Default for IntegratorSettings {
@@ -72,6 +83,7 @@ impl Default for IntegratorSettings {
             rr_depth: 5,
             mis: MisHeuristic::Balance,
             aux: AuxRequest::default(),
+            inject_nan: None,
         }
     }
 }
@@ -81,7 +93,8 @@ impl Default for IntegratorSettings {
 pub struct ThreadState {
     pub rays: u64,
     pub light_paths: u64,
-    pub bad: BadSamples,
+    /// Rejected contributions, by the estimator that formed them.
+    pub bad: BadSampleTable,
     pub splat: Vec<Rgb>,
     pub aux: AuxImages,
     pub bdpt: bdpt::BdptBuffers,
@@ -91,6 +104,7 @@ pub struct ThreadState {
     /// When set, integrators describe every vertex, density and weight of the sample here (debug replay of
     /// one sample: `veach render --pixel X,Y --sample I`).
     pub trace: Option<Vec<String>>,
+    inject_nan: Option<InjectedNan>,
 }
 
 impl ThreadState {
@@ -104,24 +118,44 @@ impl ThreadState {
         ThreadState {
             rays: 0,
             light_paths: 0,
-            bad: BadSamples::default(),
+            bad: BadSampleTable::default(),
             splat,
             aux: AuxImages::new(&settings.aux, w, h, settings.max_depth),
             bdpt: bdpt::BdptBuffers::new(settings.max_depth),
             width: w,
             current: (0, 0, 0),
             trace: None,
+            inject_nan: settings.inject_nan,
         }
     }
 
-    /// Adds a light-tracing contribution at a raster position, rejecting (and counting) invalid values.
+    /// The contribution `c` of estimator `e` to the current sample if it may enter the film (finite and
+    /// non-negative in every channel); otherwise None, and the sample is counted against `e`.
     #[inline]
-    pub fn splat(&mut self, raster: glam::Vec2, c: Rgb) -> bool {
-        if !is_valid_contribution(c) {
+    pub fn admit(&mut self, e: Estimator, c: Rgb) -> Option<Rgb> {
+        let c = match self.inject_nan {
+            Some(f) if f.estimator == e && (f.pixel.0, f.pixel.1, f.sample) == self.current => {
+                Rgb::splat(f32::NAN)
+            }
+            _ => c,
+        };
+        if is_valid_contribution(c) {
+            Some(c)
+        } else {
             let (x, y, s) = self.current;
-            self.bad.record(x, y, s);
-            return false;
+            self.bad.record(e, x, y, s);
+            self.trace(|| format!("  REJECTED {}: {c:.5} is not finite and non-negative", e.describe()));
+            None
         }
+    }
+
+    /// Adds a light-tracing contribution of estimator `e` at a raster position, rejecting (and counting)
+    /// invalid values.
+    #[inline]
+    pub fn splat(&mut self, e: Estimator, raster: glam::Vec2, c: Rgb) -> bool {
+        let Some(c) = self.admit(e, c) else {
+            return false;
+        };
         let x = (raster.x as u32).min(self.width - 1);
         let y = raster.y as u32;
         let i = (y * self.width + x) as usize;

@@ -6,6 +6,7 @@ use crate::bsdf::TransportMode;
 use crate::math::{Ray, Rgb};
 use crate::sampling::{MisHeuristic, Sampler};
 use crate::scene::Scene;
+use crate::stats::Estimator;
 use glam::{Vec2, Vec3};
 
 /// One camera sample of pixel (px, py).
@@ -57,10 +58,11 @@ pub fn li(
                             direct::pdf_light(scene, env, prev_p, prev_p + ray.d, Vec3::ZERO);
                         mis.weight2(prev_pdf, p_light)
                     };
-                    let c = beta * le * w;
-                    l += c;
-                    if record {
-                        ts.aux.record_depth(segments, pixel, c);
+                    if let Some(c) = ts.admit(Estimator::PathEnvironment, beta * le * w) {
+                        l += c;
+                        if record {
+                            ts.aux.record_depth(segments, pixel, c);
+                        }
                     }
                 }
             }
@@ -83,10 +85,12 @@ pub fn li(
                     mis.weight2(prev_pdf, p_light)
                 };
                 let c = beta * le * w;
-                l += c;
                 ts.trace(|| format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
-                if record {
-                    ts.aux.record_depth(segments, pixel, c);
+                if let Some(c) = ts.admit(Estimator::PathEmission, c) {
+                    l += c;
+                    if record {
+                        ts.aux.record_depth(segments, pixel, c);
+                    }
                 }
             }
         }
@@ -109,15 +113,17 @@ pub fn li(
                             mis.weight2(p_light, p_bsdf)
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
-                        l += c;
                         ts.trace(|| {
                             format!(
                                 "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
                                 ds.light, ds.ls.p, p_light, ds.pmf, f
                             )
                         });
-                        if record {
-                            ts.aux.record_depth(segments + 1, pixel, c);
+                        if let Some(c) = ts.admit(Estimator::PathNextEvent, c) {
+                            l += c;
+                            if record {
+                                ts.aux.record_depth(segments + 1, pixel, c);
+                            }
                         }
                     }
                 }

@@ -18,6 +18,7 @@ use super::{IntegratorSettings, ThreadState};
 use crate::math::Rgb;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
+use crate::stats::Estimator;
 use glam::Vec2;
 use vertex::Vertex;
 
@@ -144,14 +145,21 @@ pub fn sample(
                     conn.c
                 )
             });
+            let estimator = Estimator::Strategy {
+                s: s as u32,
+                t: t as u32,
+            };
             match conn.raster {
                 Some(r) => {
-                    if ts.splat(r, c) && record {
+                    if ts.splat(estimator, r, c) && record {
                         let i = ts.pixel_index(r);
                         ts.aux.record_strategy(s as u32, t as u32, i, conn.c, w);
                     }
                 }
                 None => {
+                    let Some(c) = ts.admit(estimator, c) else {
+                        continue;
+                    };
                     l += c;
                     if record {
                         ts.aux.record_strategy(s as u32, t as u32, pixel, conn.c, w);
