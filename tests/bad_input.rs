@@ -78,8 +78,7 @@ fn cases() -> Vec<Case> {
             says: &["invalid type", "wide"],
         },
         Case {
-            // inside a shape, serde's internally tagged enums lose the field's path: the message names the
-            // shape and points at it (the field itself would be better; see the report of this branch)
+            // inside a shape (an object tagged by "type"), the message names the field and points at it
             name: "wrong type in a shape",
             text: scene(&[
                 CAMERA,
@@ -89,10 +88,8 @@ fn cases() -> Vec<Case> {
                 ]),
             ]),
             files: vec![],
-            path: "shapes[0]",
-            anchor: Some(
-                r#"{ "type": "sphere", "center": [0, 1, 0], "radius": "big", "material": "white" }"#,
-            ),
+            path: "shapes[0].radius",
+            anchor: Some(r#""big""#),
             says: &["invalid type", "big"],
         },
         Case {
@@ -115,11 +112,9 @@ fn cases() -> Vec<Case> {
                 ]),
             ]),
             files: vec![],
-            path: "shapes[0]",
-            anchor: Some(
-                r#"{ "type": "sphere", "center": [0, 1e39, 0], "radius": 0.3, "material": "white" }"#,
-            ),
-            says: &["not finite"],
+            path: "shapes[0].center[1]",
+            anchor: Some("1e39"),
+            says: &["1e39", "not finite"],
         },
         Case {
             name: "unknown material name",

@@ -27,7 +27,7 @@ impl<'de> Deserialize<'de> for Num {
         let y = x as f32;
         if !x.is_finite() || !y.is_finite() {
             return Err(serde::de::Error::custom(format!(
-                "number {x} is not finite in single precision"
+                "number {x:e} is not finite in single precision (the largest is about 3.4e38)"
             )));
         }
         Ok(Num(y))
@@ -46,12 +46,78 @@ struct File {
     camera: CameraDef,
     #[serde(default)]
     render: Option<RenderDef>,
+    // shapes, materials and lights are objects tagged by "type": read as JSON values first and decoded one by
+    // one by [`decode_tagged`], so that an error inside one names its field (serde's internally tagged enums
+    // buffer the object and lose the path below it)
     #[serde(default)]
-    materials: BTreeMap<String, MaterialDef>,
+    materials: BTreeMap<String, serde_json::Value>,
     #[serde(default)]
-    shapes: Vec<ShapeDef>,
+    shapes: Vec<serde_json::Value>,
     #[serde(default)]
-    lights: Vec<LightDef>,
+    lights: Vec<serde_json::Value>,
+}
+
+/// Decodes a `{"type": "NAME", …fields}` object as variant NAME of the externally tagged enum `T`, with
+/// errors at the JSON path of the field at fault (below `path`), located in the text.
+fn decode_tagged<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+    ctx: &Ctx,
+    path: &str,
+) -> Result<T, SceneError> {
+    let serde_json::Value::Object(fields) = value else {
+        return Err(ctx.err(
+            path,
+            format!("expected an object with a \"type\", got {}", json_kind(value)),
+        ));
+    };
+    let kind = match fields.get("type") {
+        Some(serde_json::Value::String(k)) => k.clone(),
+        Some(other) => {
+            return Err(ctx.err(
+                &format!("{path}.type"),
+                format!("expected a string, got {}", json_kind(other)),
+            ))
+        }
+        None => return Err(ctx.err(path, "missing field `type`")),
+    };
+    let mut rest = fields.clone();
+    rest.remove("type");
+    let mut outer = serde_json::Map::new();
+    outer.insert(kind, serde_json::Value::Object(rest));
+    serde_path_to_error::deserialize(serde_json::Value::Object(outer)).map_err(|e| {
+        // the first segment is the variant name: `type` when the variant is unknown, else the object itself
+        let inner = e.path().to_string();
+        let msg = e.into_inner().to_string();
+        let below = inner.split_once('.').map(|(_, r)| r);
+        let full = match below {
+            _ if msg.starts_with("unknown variant") => format!("{path}.type"),
+            Some(r) if !r.is_empty() && r != "?" => format!("{path}.{r}"),
+            _ => path.to_string(),
+        };
+        // a path that names a field the object lacks (or `?`) is located at its nearest existing parent
+        let mut at = full.clone();
+        while locate(ctx.text, &at).is_none() && at.len() > path.len() {
+            match at.rfind(['.', '[']) {
+                Some(i) if i >= path.len() => at.truncate(i),
+                _ => break,
+            }
+        }
+        let mut err = ctx.err(&at, msg);
+        err.path = full.trim_end_matches(".?").to_string();
+        err
+    })
+}
+
+/// "a number", "an array", … for messages.
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
 }
 
 #[derive(Deserialize)]
@@ -101,7 +167,7 @@ struct RenderDef {
 }
 
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum MaterialDef {
     Diffuse {
         albedo: ColorOrTexture,
@@ -161,11 +227,29 @@ enum MaterialDef {
 }
 
 /// An RGB triple, or an image texture looked up by the surface's (u, v).
-#[derive(Deserialize)]
-#[serde(untagged)]
 enum ColorOrTexture {
     Color(V3),
     Texture(TextureDef),
+}
+
+// chosen by the JSON type (an array or an object), so that an error inside either names the problem, where
+// serde's untagged enums only say that no variant matched
+impl<'de> Deserialize<'de> for ColorOrTexture {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let r = match &v {
+            serde_json::Value::Array(_) => V3::deserialize(v).map(ColorOrTexture::Color),
+            serde_json::Value::Object(_) => TextureDef::deserialize(v).map(ColorOrTexture::Texture),
+            other => {
+                return Err(D::Error::custom(format!(
+                    "expected an RGB triple [r, g, b] or a texture {{\"texture\": FILE}}, got {}",
+                    json_kind(other)
+                )))
+            }
+        };
+        r.map_err(D::Error::custom)
+    }
 }
 
 #[derive(Deserialize)]
@@ -200,7 +284,7 @@ struct Common {
 }
 
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum ShapeDef {
     Obj {
         file: String,
@@ -320,15 +404,32 @@ enum TransformOp {
     Matrix([Num; 16]),
 }
 
-#[derive(Deserialize, Clone)]
-#[serde(untagged)]
+#[derive(Clone)]
 enum ScaleArg {
     Uniform(Num),
     Axes(V3),
 }
 
+impl<'de> Deserialize<'de> for ScaleArg {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let r = match &v {
+            serde_json::Value::Number(_) => Num::deserialize(v).map(ScaleArg::Uniform),
+            serde_json::Value::Array(_) => V3::deserialize(v).map(ScaleArg::Axes),
+            other => {
+                return Err(D::Error::custom(format!(
+                    "expected a number or three numbers [x, y, z], got {}",
+                    json_kind(other)
+                )))
+            }
+        };
+        r.map_err(D::Error::custom)
+    }
+}
+
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum LightDef {
     Point {
         position: V3,
@@ -459,10 +560,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             let path = if p == "." { String::new() } else { p };
             let mut line = Some(inner.line()).filter(|&l| l > 0);
             let mut column = Some(inner.column()).filter(|_| inner.line() > 0);
-            // serde reports a data error where its reader stopped: for a value inside a shape, light or
-            // material (internally tagged enums, read whole before their variant is decoded) that is past
-            // the end of the object, often on the next line. The text is valid JSON here, so the value the
-            // path names can be found exactly.
+            // serde reports a data error where its reader stopped, which can be past the value (e.g. at
+            // the end of an array with a bad element). The text is valid JSON here, so the value the path
+            // names can be found exactly.
             if inner.is_data() {
                 if let Some((l, c)) = locate(text, &path) {
                     (line, column) = (Some(l), Some(c));
@@ -562,13 +662,16 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     // materials
     for (name, m) in &f.materials {
         let path = format!("materials.{name}");
-        let mat = material(name, m, &ctx, &path, &base)?;
+        let m: MaterialDef = decode_tagged(m, &ctx, &path)?;
+        let mat = material(name, &m, &ctx, &path, &base)?;
         b.material(mat);
     }
 
     // shapes
     for (i, s) in f.shapes.iter().enumerate() {
         let path = format!("shapes[{i}]");
+        let s: ShapeDef = decode_tagged(s, &ctx, &path)?;
+        let s = &s;
         let com = s.common();
         let material = b.material_id(&com.material).ok_or_else(|| {
             ctx.err(
@@ -691,6 +794,8 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
 
     for (i, l) in f.lights.iter().enumerate() {
         let path = format!("lights[{i}]");
+        let l: LightDef = decode_tagged(l, &ctx, &path)?;
+        let l = &l;
         let non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
             let v = v3(v);
             if v.min_element() < 0.0 {
