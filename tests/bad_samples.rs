@@ -99,17 +99,13 @@ fn render_with_nan(
         px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
         "{what}: the film holds a non-finite or negative pixel"
     );
-    assert!(px.iter().any(|p| p.max_element() > 0.0), "{what}: black image");
+    assert!(
+        px.iter().any(|p| p.max_element() > 0.0),
+        "{what}: black image"
+    );
     assert_eq!(img.meta("veach.spp"), Some("8"));
     // the replay of that pixel and sample shows the rejection
-    let mut args = vec![
-        "render",
-        s(&scene),
-        "--pixel",
-        "3,11",
-        "--sample",
-        "5",
-    ];
+    let mut args = vec!["render", s(&scene), "--pixel", "3,11", "--sample", "5"];
     args.extend(common);
     let (ok, replay, err) = veach(&args);
     assert!(ok, "{err}");

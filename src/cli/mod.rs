@@ -115,8 +115,9 @@ impl EstimatorArgs {
             None => MisHeuristic::Balance,
         };
         let max_depth = self.max_depth.unwrap_or(scene.defaults.max_depth);
-        if max_depth == 0 || max_depth > 1024 {
-            bail!("--max-depth must be between 1 and 1024 segments, got {max_depth}");
+        let limit = crate::integrators::MAX_DEPTH_LIMIT;
+        if max_depth == 0 || max_depth > limit {
+            bail!("--max-depth must be between 1 and {limit} segments, got {max_depth}");
         }
         Ok(IntegratorSettings {
             kind,

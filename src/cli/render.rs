@@ -5,9 +5,9 @@ use super::{
 };
 use crate::film::output::{write_exr, write_png, ExrLayer};
 use crate::integrators::{AuxRequest, InjectedNan, IntegratorKind};
-use crate::stats::{BadSampleTable, Estimator};
 use crate::render::{render, RenderOutput, RenderSettings};
 use crate::scene::Scene;
+use crate::stats::{BadSampleTable, Estimator};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -64,7 +64,9 @@ fn parse_injection(text: &str) -> std::result::Result<InjectedNan, String> {
     let estimator = Estimator::from_key(key).ok_or_else(bad)?;
     let mut it = at.split(',').map(|v| v.trim().parse::<u64>());
     match (it.next(), it.next(), it.next(), it.next()) {
-        (Some(Ok(x)), Some(Ok(y)), Some(Ok(sample)), None) if x <= u32::MAX as u64 && y <= u32::MAX as u64 => {
+        (Some(Ok(x)), Some(Ok(y)), Some(Ok(sample)), None)
+            if x <= u32::MAX as u64 && y <= u32::MAX as u64 =>
+        {
             Ok(InjectedNan {
                 estimator,
                 pixel: (x as u32, y as u32),
@@ -274,7 +276,10 @@ pub fn bad_sample_lines(
             };
             let (x, y, s) = r.bad.first.unwrap_or_default();
             let replay = scene.map_or(String::new(), |p| {
-                format!(" (replay: veach render {} --pixel {x},{y} --sample {s})", p.display())
+                format!(
+                    " (replay: veach render {} --pixel {x},{y} --sample {s})",
+                    p.display()
+                )
             });
             format!(
                 "{what}: {} bad contribution{}, the first at pixel ({x}, {y}), sample {s}{replay}",

@@ -10,6 +10,12 @@ pub use interaction::SurfaceInteraction;
 pub use mesh::{intersect_triangle, Mesh, TriangleData};
 pub use sphere::Sphere;
 
+/// The largest coordinate magnitude a scene may use (after transforms), in scene units. Ray/triangle
+/// intersection multiplies three edge-sized quantities in single precision (Möller–Trumbore's t = e2 · (s × e1)),
+/// which overflows near 3.4e38, i.e. for extents near 7e12; the BVH works in coordinates scaled by 2²⁰. A
+/// bound of 1e10 leaves margins for both, and at 1e10 adjacent floats are already 1024 units apart.
+pub const MAX_COORDINATE: f32 = 1e10;
+
 /// Axis-aligned bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds3 {

@@ -52,6 +52,9 @@ impl IntegratorKind {
     }
 }
 
+/// The largest `max_depth` accepted (path segments): subpath buffers and MIS scratch grow with it.
+pub const MAX_DEPTH_LIMIT: u32 = 1024;
+
 /// Parameters of the estimator itself.
 #[derive(Clone, Debug)]
 pub struct IntegratorSettings {
@@ -144,7 +147,12 @@ impl ThreadState {
         } else {
             let (x, y, s) = self.current;
             self.bad.record(e, x, y, s);
-            self.trace(|| format!("  REJECTED {}: {c:.5} is not finite and non-negative", e.describe()));
+            self.trace(|| {
+                format!(
+                    "  REJECTED {}: {c:.5} is not finite and non-negative",
+                    e.describe()
+                )
+            });
             None
         }
     }

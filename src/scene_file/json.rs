@@ -67,7 +67,10 @@ fn decode_tagged<T: serde::de::DeserializeOwned>(
     let serde_json::Value::Object(fields) = value else {
         return Err(ctx.err(
             path,
-            format!("expected an object with a \"type\", got {}", json_kind(value)),
+            format!(
+                "expected an object with a \"type\", got {}",
+                json_kind(value)
+            ),
         ));
     };
     let kind = match fields.get("type") {
@@ -498,7 +501,11 @@ pub fn load(path: &Path) -> Result<(Scene, Warnings), SceneError> {
         path: String::new(),
         line: None,
         column: None,
-        message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        message: {
+            let at = e.utf8_error().valid_up_to();
+            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            format!("not a JSON scene: bytes that are not UTF-8 text at line {line} (byte {at})")
+        },
     })?;
     load_str(&text, path)
 }
@@ -530,15 +537,36 @@ fn transform_of(ops: &[TransformOp], ctx: &Ctx, path: &str) -> Result<Transform,
         m = step * m;
     }
     Transform::new(m).ok_or_else(|| {
-        ctx.err(
-            path,
-            "the transform is singular (zero scale?) or not finite",
-        )
+        let det = m.determinant();
+        let msg = if !m.is_finite() || !det.is_finite() {
+            format!(
+                "the transform scales by too much: its determinant ({det:e}) overflows single precision"
+            )
+        } else {
+            format!("the transform is singular: it flattens space (determinant {det:e}; a zero scale?)")
+        };
+        ctx.err(path, msg)
     })
 }
 
 pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError> {
     let ctx = Ctx { file, text };
+    let whole = |message: &str| SceneError {
+        file: file.to_path_buf(),
+        path: String::new(),
+        line: None,
+        column: None,
+        message: message.to_string(),
+    };
+    match text.trim_start().chars().next() {
+        None => return Err(whole("the scene file is empty")),
+        Some('{') => {}
+        Some(_) => {
+            return Err(whole(
+                "not a JSON scene: expected an object, {\"camera\": …, \"shapes\": […], …}",
+            ))
+        }
+    }
     let de = &mut serde_json::Deserializer::from_str(text);
     let parsed: Result<File, _> = serde_path_to_error::deserialize(de);
     let f = match parsed {
@@ -553,10 +581,22 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             let inner = e.into_inner();
             let msg = inner.to_string();
             // serde_json appends " at line L column C"; keep the message clean and put the place in front
-            let msg = match msg.rfind(" at line ") {
+            let mut msg = match msg.rfind(" at line ") {
                 Some(i) => msg[..i].to_string(),
                 None => msg,
             };
+            if inner.is_syntax() && inner.line() > 0 {
+                // JSON has no NaN or infinity literals: say so when one is where a value was expected
+                let line = text.lines().nth(inner.line() - 1).unwrap_or("");
+                let rest = line.get(inner.column().saturating_sub(1)..).unwrap_or("");
+                let rest = rest.trim_start_matches(['-', '+']);
+                if ["NaN", "nan", "Infinity", "inf"]
+                    .iter()
+                    .any(|w| rest.starts_with(w))
+                {
+                    msg.push_str(" (JSON has no NaN or Infinity: write a finite number)");
+                }
+            }
             let path = if p == "." { String::new() } else { p };
             let mut line = Some(inner.line()).filter(|&l| l > 0);
             let mut column = Some(inner.column()).filter(|_| inner.line() > 0);
@@ -616,6 +656,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             format!("{w}x{h} is outside 1x1 … 32768x32768"),
         ));
     }
+    for (field, v) in [("position", &c.position), ("look_at", &c.look_at)] {
+        if !within_extent(v3(v)) {
+            return Err(ctx.err(
+                &format!("camera.{field}"),
+                format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(v))),
+            ));
+        }
+    }
     let cam = Camera::new(
         v3(&c.position),
         v3(&c.look_at),
@@ -648,8 +696,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             d.spp = s;
         }
         if let Some(m) = r.max_depth {
-            if m == 0 {
-                return Err(ctx.err("render.max_depth", "must be at least 1 (segments)"));
+            if m == 0 || m > crate::integrators::MAX_DEPTH_LIMIT {
+                return Err(ctx.err(
+                    "render.max_depth",
+                    format!(
+                        "{m} is outside 1 … {} (path segments)",
+                        crate::integrators::MAX_DEPTH_LIMIT
+                    ),
+                ));
             }
             d.max_depth = m;
         }
@@ -701,12 +755,17 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 file: rel, flat, ..
             } => {
                 let full: PathBuf = base.join(rel);
-                let mut m = obj::load_obj(&full).map_err(|msg| {
+                let loaded = obj::load_obj(&full).map_err(|e| {
+                    let place = e.line.map_or(String::new(), |l| format!(":{l}"));
                     ctx.err(
                         &format!("{path}.file"),
-                        format!("{}: {msg}", full.display()),
+                        format!("{}{place}: {}", full.display(), e.message),
                     )
                 })?;
+                for w in loaded.warnings {
+                    warnings.push(format!("{}: {w}", full.display()));
+                }
+                let mut m = loaded.mesh;
                 if *flat {
                     m.normals = None;
                 }
@@ -764,11 +823,26 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                         "a sphere's transform must be a similarity (rotation, uniform scale, translation)",
                     ));
                 }
+                let r = radius.0 * sx;
+                if !within_extent(c.abs() + Vec3::splat(r)) {
+                    let at = if com.transform.is_empty() {
+                        path.clone()
+                    } else {
+                        format!("{path}.transform")
+                    };
+                    return Err(ctx.err(
+                        &at,
+                        format!(
+                            "a sphere of radius {r:e} at {} {OUTSIDE_EXTENT}",
+                            fmt_point(c)
+                        ),
+                    ));
+                }
                 b.sphere(
                     &name,
                     Sphere {
                         center: c,
-                        radius: radius.0 * sx,
+                        radius: r,
                         flip: *flip_normals,
                     },
                     material,
@@ -782,10 +856,27 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             if m.indices.is_empty() {
                 return Err(ctx.err(&path, "the mesh has no triangles"));
             }
+            let at = if com.transform.is_empty() {
+                path.clone()
+            } else {
+                format!("{path}.transform")
+            };
+            if let Some(p) = m.positions.iter().find(|p| !within_extent(**p)) {
+                return Err(ctx.err(
+                    &at,
+                    format!("a vertex at {} {OUTSIDE_EXTENT}", fmt_point(*p)),
+                ));
+            }
+            let total = m.indices.len();
             let dropped = b.mesh(&name, m, material, emission);
-            if dropped > 0 {
+            if dropped == total {
                 warnings.push(format!(
-                    "{}: {path}: dropped {dropped} degenerate triangle(s)",
+                    "{}: {path}: all {dropped} triangle(s) are degenerate (zero area) and were dropped: the shape is empty",
+                    file.display()
+                ));
+            } else if dropped > 0 {
+                warnings.push(format!(
+                    "{}: {path}: dropped {dropped} degenerate triangle(s) (zero area) of {total}",
                     file.display()
                 ));
             }
@@ -813,6 +904,12 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 intensity,
             } => {
                 let it = non_negative(intensity, "intensity")?;
+                if !within_extent(v3(position)) {
+                    return Err(ctx.err(
+                        &format!("{path}.position"),
+                        format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(position))),
+                    ));
+                }
                 b.point_light(v3(position), it);
             }
             LightDef::Spot {
@@ -823,6 +920,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 beam_width,
             } => {
                 let it = non_negative(intensity, "intensity")?;
+                for (field, v) in [("position", position), ("look_at", look_at)] {
+                    if !within_extent(v3(v)) {
+                        return Err(ctx.err(
+                            &format!("{path}.{field}"),
+                            format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(v))),
+                        ));
+                    }
+                }
                 let dir = v3(look_at) - v3(position);
                 if dir.length_squared() == 0.0 {
                     return Err(ctx.err(&format!("{path}.look_at"), "look_at equals position"));
@@ -902,6 +1007,27 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         ));
     }
     Ok((scene, warnings))
+}
+
+/// The end of a message about a point too far out.
+const OUTSIDE_EXTENT: &str =
+    "lies outside the supported extent: coordinates must lie within ±1e10 \
+     (single-precision intersection arithmetic would overflow)";
+
+/// A point for messages: plain numbers, or exponents for large ones (`[-1e30, 0, -1]`).
+fn fmt_point(p: Vec3) -> String {
+    let f = |x: f32| {
+        if x.abs() >= 1e6 {
+            format!("{x:e}")
+        } else {
+            format!("{x}")
+        }
+    };
+    format!("[{}, {}, {}]", f(p.x), f(p.y), f(p.z))
+}
+
+fn within_extent(p: Vec3) -> bool {
+    p.abs().max_element() <= crate::geometry::MAX_COORDINATE
 }
 
 fn unit_color(c: &Option<V3>, default: Vec3, ctx: &Ctx, path: &str) -> Result<Vec3, SceneError> {

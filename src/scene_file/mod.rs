@@ -5,6 +5,8 @@ mod json;
 mod locate;
 mod obj;
 
+pub use obj::{load_obj, parse_obj, ObjError, ObjMesh};
+
 use crate::scene::Scene;
 use std::fmt;
 use std::path::{Path, PathBuf};
