@@ -111,44 +111,91 @@ pub fn default_pass_spp(npix: u64, spp: u32, time_limited: bool) -> u32 {
     }
 }
 
-/// Bytes the render will hold at once: the film's accumulators and pass buffers, one splat buffer per thread
-/// (splatting integrators), debug images, and the scene's geometry and BVH.
-pub fn estimate_memory(scene: &Scene, settings: &RenderSettings, threads: usize) -> u64 {
+/// Bytes the render will hold at once: the film's accumulators and one pass's buffers, one splat buffer per
+/// thread (splatting integrators), debug images per thread, the output images, and the scene's geometry and
+/// BVH. `threads` is the resolved count (not 0).
+pub fn estimate_memory(scene: &Scene, integrator: &IntegratorSettings, threads: usize) -> u64 {
     let npix = scene.camera.width as u64 * scene.camera.height as u64;
-    // film: sum, splat, batch_sq (3 × 24 B), count (4 B); pass buffers: sum (12), count (4), splat (24)
-    let mut per_pixel: u64 = 3 * 24 + 4 + 12 + 4;
-    if settings.integrator.kind.splats() {
-        per_pixel += 24 + 12 * threads as u64;
+    let threads = threads as u64;
+    // film (`Film`): sum, splat, batch_sq (3 × 24 B) and count (4 B); pass buffers: sum (12 B), count (4 B);
+    // the final image (12 B) and its PNG preview (3 B)
+    let mut per_pixel: u64 = 3 * 24 + 4 + 12 + 4 + 12 + 3;
+    if integrator.kind.splats() {
+        // the pass's gathered splats (24 B) and each thread's own buffer (12 B)
+        per_pixel += 24 + 12 * threads;
     }
-    let aux = &settings.integrator.aux;
+    let aux = &integrator.aux;
     let images = aux.strategies_up_to.map_or(0, |k| {
-        let k = k.min(settings.integrator.max_depth) as u64;
+        let k = k.min(integrator.max_depth) as u64;
         2 * (k * (k + 3) / 2)
     }) + if aux.per_depth {
-        settings.integrator.max_depth as u64 + 1
+        integrator.max_depth as u64 + 1
     } else {
         0
     };
-    per_pixel += images * 12 * threads as u64;
+    per_pixel += images * 12 * threads;
     let geometry = scene.triangle_count() as u64 * 160
         + scene
             .meshes
             .iter()
             .map(|m| m.positions.len() as u64 * 32)
             .sum::<u64>();
-    npix * per_pixel + geometry
+    npix.saturating_mul(per_pixel).saturating_add(geometry)
 }
 
-/// Available memory in bytes (Linux: MemAvailable from /proc/meminfo), if known.
+/// Available memory in bytes: MemAvailable from /proc/meminfo (Linux), capped by the environment variable
+/// `VEACH_MAX_MEMORY` (bytes) when set; None if neither is known.
 pub fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
+    let cap = std::env::var("VEACH_MAX_MEMORY")
+        .ok()
+        .and_then(|v| v.trim().parse::<u64>().ok());
+    let meminfo = (|| {
+        let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+        let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+        let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kb * 1024)
+    })();
+    match (meminfo, cap) {
+        (Some(a), Some(c)) => Some(a.min(c)),
+        (a, c) => a.or(c),
+    }
+}
+
+/// The worker threads a render uses: `threads`, or every core for 0.
+pub fn resolve_threads(threads: usize) -> usize {
+    if threads == 0 {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    } else {
+        threads
+    }
+}
+
+/// Refuses a render whose memory estimate ([`estimate_memory`]) exceeds the available memory, before
+/// anything large is allocated.
+pub fn check_memory(scene: &Scene, integrator: &IntegratorSettings, threads: usize) -> Result<()> {
+    let threads = resolve_threads(threads);
+    let need = estimate_memory(scene, integrator, threads);
+    if let Some(avail) = available_memory() {
+        if need > avail {
+            let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+            return Err(anyhow!(
+                "this render needs about {:.2} GiB ({}x{} pixels: film, per-thread buffers, debug images) but only {:.2} GiB are available: \
+                 lower the resolution, the number of threads or the debug images",
+                gib(need),
+                scene.camera.width,
+                scene.camera.height,
+                gib(avail)
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Renders `scene` into a new film.
 pub fn render(scene: &Scene, settings: &RenderSettings) -> Result<RenderOutput> {
+    check_memory(scene, &settings.integrator, settings.threads)?;
     let mut film = Film::new(scene.camera.width, scene.camera.height);
     let (stats, aux) = render_into(scene, settings, &mut film, |_, _| true)?;
     Ok(RenderOutput { film, aux, stats })
@@ -164,28 +211,12 @@ pub fn render_into(
     film: &mut Film,
     mut on_pass: impl FnMut(&PassInfo, &Film) -> bool,
 ) -> Result<(RenderStats, Option<AuxImages>)> {
-    let threads = if settings.threads == 0 {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    } else {
-        settings.threads
-    };
+    let threads = resolve_threads(settings.threads);
+    check_memory(scene, &settings.integrator, threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| anyhow!("cannot start {threads} render threads: {e}"))?;
-    let need = estimate_memory(scene, settings, threads);
-    if let Some(avail) = available_memory() {
-        if need > avail {
-            return Err(anyhow!(
-                "this render needs about {:.1} GiB (film, per-thread buffers, debug images) but only {:.1} GiB are available: \
-                 lower the resolution, the number of threads or the debug images",
-                need as f64 / (1u64 << 30) as f64,
-                avail as f64 / (1u64 << 30) as f64
-            ));
-        }
-    }
     let (w, h) = (scene.camera.width, scene.camera.height);
     if film.width != w || film.height != h {
         return Err(anyhow!(

@@ -67,6 +67,7 @@ const ROWS: &[Row] = &[
     row("scene-huge-coordinate.json", Error, Some((5, "{\"type\": \"quad\"")), &["shapes[0]", "-1e30", "outside the supported extent", "1e10"]),
     row("scene-huge-after-transform.json", Error, Some((5, "[{\"scale\": 1e12}]")), &["shapes[0].transform", "1e12", "outside the supported extent"]),
     row("scene-overflowing-transform.json", Error, Some((5, "[{\"scale\": 1e20}]")), &["shapes[0].transform", "scales by too much", "determinant"]),
+    row("scene-too-bright.json", Error, Some((6, "[2, 1e30, 2]")), &["lights[0].intensity", "1e30", "too bright", "1e15"]),
     row("scene-huge-light-position.json", Error, Some((6, "[0, 2e12, 1]")), &["lights[0].position", "2e12", "outside the supported extent"]),
     row("scene-negative-resolution.json", Error, Some((2, "-8")), &["camera.resolution[0]", "invalid value", "-8"]),
     row("scene-zero-resolution.json", Error, Some((2, "[0, 10]")), &["camera.resolution", "0x10 is outside 1x1 … 32768x32768"]),

@@ -186,6 +186,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
             pass_spp,
             keep_partial_pass: true,
         };
+        crate::render::check_memory(&scene, &settings.integrator, settings.threads)?;
         let mut film = Film::new(w, h);
         let mut steps: Vec<Step> = Vec::new();
         let mut next_step = 0usize;

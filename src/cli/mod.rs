@@ -86,7 +86,7 @@ pub struct EstimatorArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads [default: all cores].
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = parse_threads)]
     pub threads: usize,
     /// Override the image resolution, e.g. 640x480 (the vertical field of view is kept).
     #[arg(long, value_parser = parse_resolution)]
@@ -134,6 +134,19 @@ impl EstimatorArgs {
     }
 }
 
+/// The most worker threads accepted.
+pub const MAX_THREADS: usize = 1024;
+
+fn parse_threads(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<u64>() {
+        Ok(n) if n <= MAX_THREADS as u64 => Ok(n as usize),
+        Ok(n) => Err(format!(
+            "{n} threads is too many: at most {MAX_THREADS} (0 = one per core)"
+        )),
+        Err(_) => Err(format!("expected a number of threads, got '{s}'")),
+    }
+}
+
 pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
@@ -158,7 +171,14 @@ pub fn main() -> i32 {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
+            // a flag value out of range is a refused request like any other (1); a command line that does
+            // not parse (unknown or missing flags) is a usage error (2)
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                _ if !e.use_stderr() => 0,
+                ErrorKind::ValueValidation | ErrorKind::InvalidValue => 1,
+                _ => 2,
+            };
         }
     };
     let result = match cli.command {

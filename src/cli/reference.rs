@@ -98,6 +98,7 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
         (range_end - range_start).min(u32::MAX as u64) as u32,
         time_limit.is_some(),
     );
+    crate::render::check_memory(&scene, &integrator, a.est.threads)?;
     // resume?
     let mut film = Film::new(w, h);
     let mut next = range_start;

@@ -21,9 +21,9 @@ pub struct RenderArgs {
     output: Option<PathBuf>,
     /// Samples per pixel [default: the scene's render.spp, else 64].
     #[arg(long, conflicts_with = "time")]
-    spp: Option<u32>,
+    spp: Option<u64>,
     /// Render for this many seconds of wall time instead of a fixed sample count (whole passes only).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     time: Option<f64>,
     /// Light-transport algorithm [default: the scene's render.integrator, else path].
     #[arg(long, value_enum)]
@@ -165,7 +165,11 @@ pub fn run(a: RenderArgs) -> Result<i32> {
     };
     let spp = match (a.spp, time_limit) {
         (Some(0), _) => bail!("--spp must be at least 1"),
-        (Some(s), _) => s,
+        (Some(s), _) if s > u32::MAX as u64 => bail!(
+            "--spp {s} is too large: at most {} samples per pixel",
+            u32::MAX
+        ),
+        (Some(s), _) => s as u32,
         (None, Some(_)) => u32::MAX,
         (None, None) => scene.defaults.spp,
     };

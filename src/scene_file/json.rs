@@ -741,6 +741,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                         ctx.err(&format!("{path}.emission"), "emission must not be negative")
                     );
                 }
+                if e.max_element() > MAX_RADIOMETRIC {
+                    return Err(ctx.err(&format!("{path}.emission"), too_bright(e)));
+                }
                 Some(AreaEmission {
                     radiance: e,
                     two_sided: com.emission_two_sided,
@@ -894,6 +897,8 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     &format!("{path}.{field}"),
                     format!("{field} must not be negative"),
                 ))
+            } else if v.max_element() > MAX_RADIOMETRIC {
+                Err(ctx.err(&format!("{path}.{field}"), too_bright(v)))
             } else {
                 Ok(v)
             }
@@ -973,6 +978,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 if scale.min_element() < 0.0 {
                     return Err(ctx.err(&format!("{path}.scale"), "scale must not be negative"));
                 }
+                if scale.max_element() > MAX_RADIOMETRIC {
+                    return Err(ctx.err(&format!("{path}.scale"), too_bright(scale)));
+                }
                 let rot = glam::Mat3::from_rotation_y(-rotate_y.map_or(0.0, |r| r.0).to_radians());
                 match (radiance, map_file) {
                     (Some(r), None) => {
@@ -987,6 +995,16 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                             return Err(ctx.err(
                                 &format!("{path}.file"),
                                 format!("{}: negative radiance", full.display()),
+                            ));
+                        }
+                        if let Some(p) = img
+                            .pixels
+                            .iter()
+                            .find(|p| (**p * scale).max_element() > MAX_RADIOMETRIC)
+                        {
+                            return Err(ctx.err(
+                                &format!("{path}.file"),
+                                format!("{}: {}", full.display(), too_bright(*p * scale)),
                             ));
                         }
                         b.environment(Some(Arc::new(img)), scale, rot);
@@ -1007,6 +1025,18 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         ));
     }
     Ok((scene, warnings))
+}
+
+/// The largest emitted radiance, intensity or irradiance (any unit) accepted: with the largest scene extent
+/// ([`crate::geometry::MAX_COORDINATE`]) a light's power, e.g. π L A for an area light, stays far below the
+/// single-precision limit (3.4e38), so light selection by power never sees an infinity.
+const MAX_RADIOMETRIC: f32 = 1e15;
+
+fn too_bright(v: Vec3) -> String {
+    format!(
+        "{} is too bright: components must not exceed 1e15 (a light's power would overflow single precision)",
+        fmt_point(v)
+    )
 }
 
 /// The end of a message about a point too far out.

@@ -168,6 +168,7 @@ write("scene-nan-literal.json", scene(camera=CAMERA.replace('"fov": 40', '"fov":
 write("scene-huge-coordinate.json", scene(shape=QUAD.replace('"corner": [-1, 0, -1]', '"corner": [-1e30, 0, -1]')))
 write("scene-huge-after-transform.json", scene(shape=QUAD.replace('"white"}', '"white", "transform": [{"scale": 1e12}]}')))
 write("scene-overflowing-transform.json", scene(shape=QUAD.replace('"white"}', '"white", "transform": [{"scale": 1e20}]}')))
+write("scene-too-bright.json", scene(light=POINT.replace("[2, 2, 2]", "[2, 1e30, 2]")))
 write("scene-huge-light-position.json", scene(light=POINT.replace("[0, 2, 1]", "[0, 2e12, 1]")))
 write("scene-negative-resolution.json", scene(camera=CAMERA.replace("[8, 6]", "[-8, 6]")))
 write("scene-zero-resolution.json", scene(camera=CAMERA.replace("[8, 6]", "[0, 10]")))
