@@ -13,6 +13,7 @@ pub mod bdpt;
 pub mod direct;
 pub mod light_tracer;
 pub mod path;
+pub mod probe;
 
 pub use aux::{AuxImages, AuxRequest};
 

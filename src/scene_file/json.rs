@@ -744,6 +744,12 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 if e.max_element() > MAX_RADIOMETRIC {
                     return Err(ctx.err(&format!("{path}.emission"), too_bright(e)));
                 }
+                if e == Vec3::ZERO {
+                    warnings.push(format!(
+                        "{}: {path}.emission: zero emission: the shape is not a light",
+                        file.display()
+                    ));
+                }
                 Some(AreaEmission {
                     radiance: e,
                     two_sided: com.emission_two_sided,
@@ -890,7 +896,8 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         let path = format!("lights[{i}]");
         let l: LightDef = decode_tagged(l, &ctx, &path)?;
         let l = &l;
-        let non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
+        let mut zero: Vec<String> = Vec::new();
+        let mut non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
             let v = v3(v);
             if v.min_element() < 0.0 {
                 Err(ctx.err(
@@ -900,6 +907,12 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             } else if v.max_element() > MAX_RADIOMETRIC {
                 Err(ctx.err(&format!("{path}.{field}"), too_bright(v)))
             } else {
+                if v == Vec3::ZERO {
+                    zero.push(format!(
+                        "{}: {path}.{field}: zero {field}: the light emits nothing",
+                        file.display()
+                    ));
+                }
                 Ok(v)
             }
         };
@@ -1013,8 +1026,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 }
             }
         }
+        warnings.extend(zero);
     }
-    let scene = b.build().map_err(|m| ctx.err("", m))?;
+    let mut scene = b.build().map_err(|m| ctx.err("", m))?;
     for w in &scene.warnings {
         warnings.push(format!("{}: {w}", file.display()));
     }
@@ -1023,6 +1037,31 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             "{}: the scene has no lights: the image will be black",
             file.display()
         ));
+    }
+    use crate::integrators::probe;
+    if let Some(name) = probe::camera_inside(&scene) {
+        warnings.push(format!(
+            "{}: camera.position: the camera is inside {name} (every probe ray from it hits that shape's inner side)",
+            file.display()
+        ));
+    }
+    if !scene.light_sampler.is_empty() {
+        // a probe render at a tiny resolution of the same view
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let pw = probe::PROBE_WIDTH.min(w);
+        let ph = ((h as u64 * pw as u64 / w as u64) as u32).clamp(1, probe::PROBE_WIDTH);
+        if let Ok(small) = scene.camera.with_resolution(pw, ph) {
+            let full = std::mem::replace(&mut scene.camera, small);
+            let reaches = probe::light_reaches_camera(&scene, scene.defaults.max_depth.min(16));
+            scene.camera = full;
+            if !reaches {
+                warnings.push(format!(
+                    "{}: no light reached the camera in a probe of {} bidirectional paths: every light may be hidden behind geometry or facing away (the image may be black)",
+                    file.display(),
+                    pw as u64 * ph as u64 * probe::PROBE_SPP as u64
+                ));
+            }
+        }
     }
     Ok((scene, warnings))
 }
