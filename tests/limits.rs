@@ -162,6 +162,7 @@ fn a_render_that_needs_more_memory_than_is_available_is_refused() {
 
 /// Peak resident memory (bytes) of `veach ARGS`, from the kernel's accounting of that one child (wait4).
 #[cfg(target_os = "linux")]
+#[allow(clippy::zombie_processes)] // reaped by wait4, which std does not know about
 fn peak_rss(args: &[&str]) -> u64 {
     let child = Command::new(env!("CARGO_BIN_EXE_veach"))
         .args(args)
