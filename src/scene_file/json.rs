@@ -2,7 +2,7 @@
 //! required fields, wrong types and non-finite numbers are errors naming the JSON path and line/column;
 //! references (material names, files) are checked after parsing, with the same precision.
 use super::locate::locate;
-use super::{obj, SceneError, Warnings};
+use super::{obj, ply, SceneError, Warnings};
 use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
 use crate::geometry::{Mesh, Sphere};
@@ -304,6 +304,21 @@ enum ShapeDef {
         #[serde(default)]
         name: Option<String>,
     },
+    /// a PLY mesh: the same fields as `obj`
+    Ply {
+        file: String,
+        #[serde(default)]
+        flat: bool,
+        material: String,
+        #[serde(default)]
+        emission: Option<V3>,
+        #[serde(default)]
+        emission_two_sided: bool,
+        #[serde(default)]
+        transform: Vec<TransformOp>,
+        #[serde(default)]
+        name: Option<String>,
+    },
     Quad {
         corner: V3,
         edge_u: V3,
@@ -352,6 +367,14 @@ impl ShapeDef {
     fn common(&self) -> Common {
         let (material, emission, emission_two_sided, transform, name) = match self {
             ShapeDef::Obj {
+                material,
+                emission,
+                emission_two_sided,
+                transform,
+                name,
+                ..
+            }
+            | ShapeDef::Ply {
                 material,
                 emission,
                 emission_two_sided,
@@ -762,13 +785,27 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
         let mesh = match s {
             ShapeDef::Obj {
                 file: rel, flat, ..
+            }
+            | ShapeDef::Ply {
+                file: rel, flat, ..
             } => {
                 let full: PathBuf = base.join(rel);
-                let loaded = obj::load_obj(&full).map_err(|e| {
-                    let place = e.line.map_or(String::new(), |l| format!(":{l}"));
+                let loaded = match s {
+                    ShapeDef::Ply { .. } => ply::load_ply(&full).map(|mesh| obj::ObjMesh {
+                        mesh,
+                        warnings: Vec::new(),
+                    }),
+                    _ => obj::load_obj(&full).map_err(|e| {
+                        let place = e.line.map_or(String::new(), |l| format!(":{l}"));
+                        format!("{place}: {}", e.message)
+                    }),
+                }
+                .map_err(|msg| {
+                    // an OBJ error starts with its line (":12: …"), a PLY error names its place itself
+                    let sep = if msg.starts_with(':') { "" } else { ": " };
                     ctx.err(
                         &format!("{path}.file"),
-                        format!("{}{place}: {}", full.display(), e.message),
+                        format!("{}{sep}{msg}", full.display()),
                     )
                 })?;
                 for w in loaded.warnings {

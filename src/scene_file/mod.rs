@@ -4,6 +4,7 @@
 mod json;
 mod locate;
 mod obj;
+pub mod ply;
 
 pub use obj::{load_obj, parse_obj, ObjError, ObjMesh};
 
