@@ -189,7 +189,8 @@ for name in [
     "some-degenerate", "empty", "no-faces", "binary-garbage", "text-garbage", "garbage-mtl", "missing-mtl",
     "unsupported",
 ]:
-    write(f"obj-{name}.json", scene(shape=obj_shape(name)))
+    # beside the lit quad, so that a mesh dropped whole still leaves a lit scene (no probe warning)
+    write(f"obj-{name}.json", scene(shape=obj_shape(name) + ", " + QUAD))
 write("obj-missing-file.json", scene(shape=obj_shape("nowhere")))
 for name in [
     "truncated.png", "truncated.exr", "empty.png", "empty.exr", "garbage.png", "garbage.exr",
