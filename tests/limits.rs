@@ -160,10 +160,18 @@ fn a_render_that_needs_more_memory_than_is_available_is_refused() {
     assert!(exr.exists());
 }
 
-/// Peak resident memory (bytes) of `veach ARGS`, from the kernel's accounting of that one child (wait4).
+/// Peak resident memory (bytes) of `veach ARGS`: the smallest of two runs, since a peak can only be
+/// inflated (e.g. by pages of the parent counted before exec), never deflated.
+#[cfg(target_os = "linux")]
+fn peak_rss(args: &[&str]) -> u64 {
+    peak_rss_once(args).min(peak_rss_once(args))
+}
+
+/// Peak resident memory (bytes) of one run of `veach ARGS`, from the kernel's accounting of that one child
+/// (wait4).
 #[cfg(target_os = "linux")]
 #[allow(clippy::zombie_processes)] // reaped by wait4, which std does not know about
-fn peak_rss(args: &[&str]) -> u64 {
+fn peak_rss_once(args: &[&str]) -> u64 {
     let child = Command::new(env!("CARGO_BIN_EXE_veach"))
         .args(args)
         .stdout(std::process::Stdio::null())

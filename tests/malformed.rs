@@ -79,6 +79,7 @@ const ROWS: &[Row] = &[
     row("scene-singular-transform.json", Error, Some((5, "[{\"scale\": [1, 0, 1]}]")), &["shapes[0].transform", "singular"]),
     row("scene-syntax-error.json", Error, Some((4, "\"albedo\"")), &["materials.white", "expected `,` or `}`"]),
     row("scene-truncated.json", Error, None, &["EOF while parsing"]),
+    row("scene-deep-nesting.json", Error, None, &["lights[0]", "recursion limit exceeded"]),
     row("scene-empty.json", Error, None, &["the scene file is empty"]),
     row("scene-not-an-object.json", Error, None, &["not a JSON scene", "expected an object"]),
     row("scene-binary-garbage.json", Error, None, &["not a JSON scene", "not UTF-8", "line 1"]),

@@ -620,7 +620,13 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     msg.push_str(" (JSON has no NaN or Infinity: write a finite number)");
                 }
             }
-            let path = if p == "." { String::new() } else { p };
+            let mut path = if p == "." { String::new() } else { p };
+            // a path into deeply nested garbage: its start says where
+            if path.len() > 80 {
+                let cut = path[40..].find(['.', '[']).map_or(path.len(), |i| i + 40);
+                path.truncate(cut);
+                path.push('…');
+            }
             let mut line = Some(inner.line()).filter(|&l| l > 0);
             let mut column = Some(inner.column()).filter(|_| inner.line() > 0);
             // serde reports a data error where its reader stopped, which can be past the value (e.g. at
