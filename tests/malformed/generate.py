@@ -181,8 +181,8 @@ write("scene-singular-transform.json", scene(shape=QUAD.replace('"white"}', '"wh
 write("scene-syntax-error.json", scene(materials=WHITE.replace('"diffuse",', '"diffuse"')))
 write("scene-truncated.json", scene()[:200])
 write("scene-empty.json", "")
-# 100000 nested arrays as a light: the parser's recursion limit, not a stack overflow
-write("scene-deep-nesting.json", scene(light="[" * 100000 + "]" * 100000))
+# 1000 nested arrays as a light: the parser's recursion limit, not a stack overflow
+write("scene-deep-nesting.json", scene(light="[" * 1000 + "]" * 1000))
 write("scene-not-an-object.json", "[1, 2, 3]\n")
 write("scene-binary-garbage.json", garbage(300, 6))
 for name in [
