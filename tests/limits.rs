@@ -268,3 +268,125 @@ fn the_memory_estimate_matches_the_measured_peak() {
         );
     }
 }
+
+/// Coordinates near the supported extent work: radiance does not change when a scene is scaled uniformly
+/// (area-light radiance and reflectances are scale invariant), so the same scene at scale 2²⁷ ≈ 1.3e8 (camera 5.4e8 from the origin, edges up to 2.7e8)
+/// (exact in binary floating point) renders, with the same seed, to the image of the unit scene up to
+/// rounding: for every integrator, every pixel agrees within 1e-4 relative (measured: about 1e-7).
+#[test]
+fn a_scene_scaled_to_near_the_extent_renders_like_the_unit_scene() {
+    use veach::integrators::{IntegratorKind, IntegratorSettings};
+    use veach::render::{render, RenderSettings};
+    let text = |k: f64| {
+        let v = |x: f64, y: f64, z: f64| format!("[{}, {}, {}]", x * k, y * k, z * k);
+        format!(
+            r#"{{"camera": {{"position": {}, "look_at": {}, "fov": 40, "resolution": [16, 12]}},
+ "materials": {{"white": {{"type": "diffuse", "albedo": [0.7, 0.7, 0.7]}}}},
+ "shapes": [
+  {{"type": "quad", "corner": {}, "edge_u": {}, "edge_v": {}, "material": "white"}},
+  {{"type": "box", "min": {}, "max": {}, "material": "white"}},
+  {{"type": "quad", "corner": {}, "edge_u": {}, "edge_v": {}, "material": "white",
+    "emission": [5, 5, 5], "emission_two_sided": true}}]}}"#,
+            v(0.0, 1.0, 4.0),
+            v(0.0, 0.5, 0.0),
+            v(-1.0, 0.0, -1.0),
+            v(2.0, 0.0, 0.0),
+            v(0.0, 0.0, 2.0),
+            v(-0.3, 0.0, -0.3),
+            v(0.3, 0.5, 0.3),
+            v(-0.5, 2.0, -0.5),
+            v(1.0, 0.0, 0.0),
+            v(0.0, 0.0, 1.0),
+        )
+    };
+    let load = |k: f64| {
+        let (s, w) = veach::scene_file::load_json_str(&text(k), Path::new("scaled.json")).unwrap();
+        assert!(w.is_empty(), "{w:?}");
+        s
+    };
+    let (unit, big) = (load(1.0), load((1u64 << 27) as f64));
+    for kind in [
+        IntegratorKind::Path,
+        IntegratorKind::Light,
+        IntegratorKind::Bdpt,
+    ] {
+        let settings = RenderSettings {
+            integrator: IntegratorSettings {
+                kind,
+                max_depth: 6,
+                ..Default::default()
+            },
+            spp: 8,
+            threads: 2,
+            ..Default::default()
+        };
+        let a = render(&unit, &settings).unwrap();
+        let b = render(&big, &settings).unwrap();
+        assert_eq!(b.stats.bad.count, 0, "{}", kind.name());
+        let (a, b) = (a.film.image(), b.film.image());
+        assert!(
+            a.iter().any(|p| p.max_element() > 0.0),
+            "{}: black",
+            kind.name()
+        );
+        for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+            let d = (*x - *y).abs().max_element();
+            assert!(
+                d <= 1e-4 * x.max_element().max(1e-3),
+                "{}: pixel {i}: {x} at scale 1, {y} at scale 2^27",
+                kind.name()
+            );
+        }
+    }
+}
+
+/// A floor spanning the whole extent (corners at ±1e9, edges of 2e9): its triangles keep a finite area (no
+/// "degenerate" drop, which is what an overflowing |e1 × e2|² looked like), and it renders lit and finite;
+/// one step beyond the extent is refused.
+#[test]
+fn a_floor_spanning_the_extent_is_kept_and_beyond_it_is_refused() {
+    use veach::integrators::{IntegratorKind, IntegratorSettings};
+    use veach::render::{render, RenderSettings};
+    let text = |half: &str, edge: &str| {
+        format!(
+            r#"{{"camera": {{"position": [0, 1e8, 4e8], "look_at": [0, 0, 0], "fov": 40, "resolution": [16, 12]}},
+ "materials": {{"white": {{"type": "diffuse", "albedo": [0.7, 0.7, 0.7]}}}},
+ "shapes": [{{"type": "quad", "corner": [-{half}, 0, -{half}], "edge_u": [{edge}, 0, 0], "edge_v": [0, 0, {edge}], "material": "white"}},
+  {{"type": "sphere", "center": [0, 3e8, 0], "radius": 1e8, "material": "white", "emission": [4, 4, 4]}}]}}"#
+        )
+    };
+    let (scene, w) =
+        veach::scene_file::load_json_str(&text("1e9", "2e9"), Path::new("wide.json")).unwrap();
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(scene.triangle_count(), 2);
+    for kind in [
+        IntegratorKind::Path,
+        IntegratorKind::Light,
+        IntegratorKind::Bdpt,
+    ] {
+        let settings = RenderSettings {
+            integrator: IntegratorSettings {
+                kind,
+                max_depth: 4,
+                ..Default::default()
+            },
+            spp: 4,
+            threads: 2,
+            ..Default::default()
+        };
+        let out = render(&scene, &settings).unwrap();
+        assert_eq!(out.stats.bad.count, 0, "{}", kind.name());
+        let img = out.film.image();
+        assert!(img.iter().all(|p| p.is_finite()), "{}", kind.name());
+        assert!(
+            img.iter().any(|p| p.max_element() > 0.0),
+            "{}: black",
+            kind.name()
+        );
+    }
+    let e = veach::scene_file::load_json_str(&text("1.1e9", "2.2e9"), Path::new("wide.json"))
+        .err()
+        .expect("beyond the extent");
+    assert_eq!(e.path, "shapes[0]");
+    assert!(e.message.contains("outside the supported extent"), "{e}");
+}

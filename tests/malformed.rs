@@ -64,7 +64,7 @@ const ROWS: &[Row] = &[
     row("scene-huge-number.json", Error, Some((6, "1e39")), &["lights[0].intensity[1]", "1e39", "not finite"]),
     row("scene-overflowing-number.json", Error, Some((2, "1e999")), &["camera.fov", "number out of range"]),
     row("scene-nan-literal.json", Error, Some((2, "NaN")), &["camera.fov", "JSON has no NaN"]),
-    row("scene-huge-coordinate.json", Error, Some((5, "{\"type\": \"quad\"")), &["shapes[0]", "-1e30", "outside the supported extent", "1e10"]),
+    row("scene-huge-coordinate.json", Error, Some((5, "{\"type\": \"quad\"")), &["shapes[0]", "-1e30", "outside the supported extent", "1e9"]),
     row("scene-huge-after-transform.json", Error, Some((5, "[{\"scale\": 1e12}]")), &["shapes[0].transform", "1e12", "outside the supported extent"]),
     row("scene-overflowing-transform.json", Error, Some((5, "[{\"scale\": 1e20}]")), &["shapes[0].transform", "scales by too much", "determinant"]),
     row("scene-too-bright.json", Error, Some((6, "[2, 1e30, 2]")), &["lights[0].intensity", "1e30", "too bright", "1e15"]),

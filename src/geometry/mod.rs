@@ -10,11 +10,13 @@ pub use interaction::SurfaceInteraction;
 pub use mesh::{intersect_triangle, Mesh, TriangleData};
 pub use sphere::Sphere;
 
-/// The largest coordinate magnitude a scene may use (after transforms), in scene units. Ray/triangle
-/// intersection multiplies three edge-sized quantities in single precision (Möller–Trumbore's t = e2 · (s × e1)),
-/// which overflows near 3.4e38, i.e. for extents near 7e12; the BVH works in coordinates scaled by 2²⁰. A
-/// bound of 1e10 leaves margins for both, and at 1e10 adjacent floats are already 1024 units apart.
-pub const MAX_COORDINATE: f32 = 1e10;
+/// The largest coordinate magnitude a scene may use (after transforms), in scene units. Single precision
+/// overflows near 3.4e38: a triangle's squared area, |e1 × e2|², grows as the fourth power of its edges and
+/// overflows for edges near 4e9 (its area and normal, and the degenerate-triangle test, become infinite or
+/// NaN); Möller–Trumbore's t = e2 · (s × e1) grows as the third power; the BVH works in coordinates scaled by
+/// 2²⁰. A bound of 1e9 (edges of at most 2e9, squared areas below 1.6e37) leaves a margin for each; at 1e9
+/// adjacent floats are already 64 units apart.
+pub const MAX_COORDINATE: f32 = 1e9;
 
 /// Axis-aligned bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -1122,8 +1122,7 @@ fn too_bright(v: Vec3) -> String {
 }
 
 /// The end of a message about a point too far out.
-const OUTSIDE_EXTENT: &str =
-    "lies outside the supported extent: coordinates must lie within ±1e10 \
+const OUTSIDE_EXTENT: &str = "lies outside the supported extent: coordinates must lie within ±1e9 \
      (single-precision intersection arithmetic would overflow)";
 
 /// A point for messages: plain numbers, or exponents for large ones (`[-1e30, 0, -1]`).
