@@ -6,6 +6,8 @@ mod locate;
 mod obj;
 pub mod ply;
 
+pub use obj::{load_obj, parse_obj, ObjError, ObjMesh};
+
 use crate::scene::Scene;
 use std::fmt;
 use std::path::{Path, PathBuf};
