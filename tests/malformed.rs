@@ -4,7 +4,8 @@
 //! PNG and EXR textures that are truncated, empty, garbage, misnamed, huge or out of range. Each file is
 //! loaded through the library (`veach::scene_file::load`) under a time limit, so a hang fails like a panic;
 //! each must either load with the expected warning or fail with one message naming the file, the place
-//! (line and column in the scene, the JSON path, the line in the OBJ file) and the problem. A few go through
+//! (line and column in the scene, the JSON path; in an OBJ file the line tobj was reading, or the object and
+//! vertex of a bad value) and the problem. A few go through
 //! the `veach` binary as well. Expected line numbers follow from the corpus layout (generate.py puts the
 //! camera on line 2, render on 3, materials on 4, shapes on 5, lights on 6), not from veach.
 use std::path::{Path, PathBuf};
@@ -83,29 +84,40 @@ const ROWS: &[Row] = &[
     row("scene-empty.json", Error, None, &["the scene file is empty"]),
     row("scene-not-an-object.json", Error, None, &["not a JSON scene", "expected an object"]),
     row("scene-binary-garbage.json", Error, None, &["not a JSON scene", "not UTF-8", "line 1"]),
-    // OBJ meshes: the scene's place (shapes[0].file) and the OBJ file's line
-    row("obj-index-out-of-range.json", Error, OBJ_FILE, &["shapes[0].file", "meshes/index-out-of-range.obj:4: ", "vertex index 7 is out of range", "defines 3"]),
-    row("obj-zero-index.json", Error, OBJ_FILE, &["meshes/zero-index.obj:4: ", "index 0 is invalid", "start at 1"]),
-    row("obj-negative-index.json", Error, OBJ_FILE, &["meshes/negative-index.obj:4: ", "relative vertex index -9", "only 3 defined"]),
-    row("obj-normal-index.json", Error, OBJ_FILE, &["meshes/normal-index.obj:5: ", "normal index 5 is out of range"]),
-    row("obj-nan-coordinate.json", Error, OBJ_FILE, &["meshes/nan-coordinate.obj:2: ", "`nan` is not a finite number"]),
-    row("obj-inf-coordinate.json", Error, OBJ_FILE, &["meshes/inf-coordinate.obj:3: ", "`inf` is not a finite number"]),
-    row("obj-huge-coordinate.json", Error, OBJ_FILE, &["meshes/huge-coordinate.obj:2: ", "1e30", "outside the supported extent"]),
-    row("obj-bad-number.json", Error, OBJ_FILE, &["meshes/bad-number.obj:2: ", "`zero` is not a number"]),
-    row("obj-short-vertex.json", Error, OBJ_FILE, &["meshes/short-vertex.obj:2: ", "expected 3 numbers, found 2"]),
-    row("obj-short-face.json", Error, OBJ_FILE, &["meshes/short-face.obj:4: ", "at least 3 vertices", "has 2"]),
-    row("obj-bad-corner.json", Error, OBJ_FILE, &["meshes/bad-corner.obj:4: ", "`1/1/1/1`"]),
-    row("obj-empty.json", Error, OBJ_FILE, &["meshes/empty.obj: ", "no vertices and no faces"]),
-    row("obj-no-faces.json", Error, OBJ_FILE, &["meshes/no-faces.obj: ", "no faces (3 vertices)"]),
-    row("obj-binary-garbage.json", Error, OBJ_FILE, &["meshes/binary-garbage.obj:2: ", "not an OBJ text file"]),
-    row("obj-text-garbage.json", Error, OBJ_FILE, &["meshes/text-garbage.obj: ", "no vertices and no faces"]),
+    // OBJ meshes, parsed by tobj: the scene's place (shapes[0].file), then the OBJ file's line where tobj
+    // reports one. tobj checks face indices only when an object ends (at `o`/`g` or the end of the file),
+    // so those rows name the line where the object ended; value checks after parsing name the object and
+    // the vertex, numbered as tobj does in order of first use by the faces (`f 1 2 3` uses v 1, 2, 3).
+    row("obj-index-out-of-range.json", Error, OBJ_FILE, &["shapes[0].file", "meshes/index-out-of-range.obj:4: ", "in the last object (ending at line 4, the end of the file)", "vertex position that does not exist"]),
+    row("obj-index-before-object.json", Error, OBJ_FILE, &["meshes/index-before-object.obj:5: ", "in the object ending before line 5, `o second`", "vertex position that does not exist"]),
+    row("obj-zero-index.json", Error, OBJ_FILE, &["meshes/zero-index.obj:4: ", "last object", "vertex position that does not exist", "index 0"]),
+    row("obj-negative-index.json", Error, OBJ_FILE, &["meshes/negative-index.obj:4: ", "last object", "vertex position that does not exist", "negative index reaching before the first"]),
+    row("obj-normal-index.json", Error, OBJ_FILE, &["meshes/normal-index.obj:5: ", "last object", "normal that does not exist"]),
+    row("obj-overflowing-index.json", Error, OBJ_FILE, &["meshes/overflowing-index.obj:6: ", "last object", "tobj panicked", "index arithmetic overflows"]),
+    row("obj-nan-coordinate.json", Error, OBJ_FILE, &["meshes/nan-coordinate.obj: ", "object `unnamed_object`: vertex 2 of 3", "position (1.0, NaN, 0.0)", "not finite"]),
+    row("obj-inf-coordinate.json", Error, OBJ_FILE, &["meshes/inf-coordinate.obj: ", "object `unnamed_object`: vertex 3 of 3", "position (0.0, inf, 1.0)", "not finite"]),
+    row("obj-huge-coordinate.json", Error, OBJ_FILE, &["meshes/huge-coordinate.obj: ", "object `unnamed_object`: vertex 2 of 3", "1e30", "outside the supported extent"]),
+    row("obj-bad-number.json", Error, OBJ_FILE, &["meshes/bad-number.obj:2: ", "`v 1 0 zero`", "vertex position must be `v x y z`", "with numbers"]),
+    row("obj-short-vertex.json", Error, OBJ_FILE, &["meshes/short-vertex.obj:2: ", "`v 1 0`", "vertex position must be `v x y z`"]),
+    row("obj-comment-after-vertex.json", Error, OBJ_FILE, &["meshes/comment-after-vertex.obj:1: ", "`v 0 0 0 # origin`", "wrong count of numbers", "no comment after a statement"]),
+    // tobj reads a face of 2 vertices as a line and drops it: the file has no faces left
+    row("obj-short-face.json", Error, OBJ_FILE, &["meshes/short-face.obj: ", "no faces of 3 or more vertices in 4 line(s)", "faces of 1 or 2 vertices"]),
+    row("obj-bad-corner.json", Error, OBJ_FILE, &["meshes/bad-corner.obj:4: ", "`f 1/1/1/1 2 3`", "face corner is not"]),
+    row("obj-empty.json", Error, OBJ_FILE, &["meshes/empty.obj: ", "empty (0 bytes)"]),
+    row("obj-no-faces.json", Error, OBJ_FILE, &["meshes/no-faces.obj: ", "no faces of 3 or more vertices in 4 line(s)"]),
+    row("obj-binary-garbage.json", Error, OBJ_FILE, &["meshes/binary-garbage.obj:2: ", "not an OBJ text file", "not UTF-8"]),
+    row("obj-text-garbage.json", Error, OBJ_FILE, &["meshes/text-garbage.obj: ", "no faces of 3 or more vertices in 2 line(s)"]),
     row("obj-missing-file.json", Error, OBJ_FILE, &["meshes/nowhere.obj: ", "no such file"]),
     row("obj-only-degenerate.json", Warning, None, &["obj-only-degenerate.json: shapes[0]: ", "all 2 triangle(s) are degenerate", "empty"]),
     row("obj-some-degenerate.json", Warning, None, &["obj-some-degenerate.json: shapes[0]: ", "dropped 1 degenerate triangle(s)", "of 2"]),
-    row("obj-unsupported.json", Warning, None, &["meshes/unsupported.obj: ", "ignored 2 unsupported statement(s)", "line 5", "cstype"]),
-    // materials are the scene's: an MTL file is never read, garbage or missing
+    row("obj-partial-normals.json", Warning, None, &["meshes/partial-normals.obj: ", "object `unnamed_object`", "only 1 of 3 vertices have normals", "ignored"]),
+    // tobj ignores statements it does not know (here free-form curves) silently
+    row("obj-unsupported.json", Clean, None, &[]),
+    // materials are the scene's: an MTL file is never read, garbage, missing or one tobj's MTL parser
+    // panics on
     row("obj-garbage-mtl.json", Clean, None, &[]),
     row("obj-missing-mtl.json", Clean, None, &[]),
+    row("obj-short-colour-mtl.json", Clean, None, &[]),
     // textures
     row("texture-truncated-png.json", Error, TEXTURE, &["materials.white.albedo.texture", "textures/truncated.png: ", "truncated or corrupt"]),
     row("texture-truncated-exr.json", Error, TEXTURE, &["textures/truncated.exr: ", "truncated or corrupt"]),
@@ -282,58 +294,31 @@ fn the_command_line_refuses_with_the_same_message_and_writes_nothing() {
     assert!(img.layer("").unwrap().iter().all(|p| p.is_finite()));
 }
 
-/// veach's OBJ reader gives the triangles tobj gives (fan triangulation, one index per vertex) on the
-/// bundled meshes: the same positions and normals at every corner of every triangle, in order.
+/// The bundled meshes load with the triangle and vertex counts of their files, counted independently with
+/// awk: triangles = Σ (corners − 2) over the `f` lines (`awk '$1=="f"{t+=NF-3} END{print t}'`), vertices
+/// = distinct corner words over the `f` lines (one mesh vertex per distinct `v//vn` corner).
 #[test]
-fn the_obj_reader_agrees_with_tobj_on_the_bundled_meshes() {
+fn the_bundled_meshes_load_with_the_counts_of_their_files() {
     let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut files = vec![scenes.join("meshes/water.obj")];
-    for c in ["white", "red", "green", "light"] {
-        files.push(scenes.join(format!("cornell-box/{c}.obj")));
-    }
-    let opts = tobj::LoadOptions {
-        single_index: true,
-        triangulate: true,
-        ignore_points: true,
-        ignore_lines: true,
-    };
-    for f in files {
-        let ours = veach::scene_file::load_obj(&f).unwrap().mesh;
-        let (models, _) = tobj::load_obj(&f, &opts).unwrap();
-        let mut theirs: Vec<([f32; 3], Option<[f32; 3]>)> = Vec::new();
-        for m in &models {
-            let mm = &m.mesh;
-            for &i in &mm.indices {
-                let i = i as usize;
-                let p = [
-                    mm.positions[3 * i],
-                    mm.positions[3 * i + 1],
-                    mm.positions[3 * i + 2],
-                ];
-                let n = (!mm.normals.is_empty()).then(|| {
-                    [
-                        mm.normals[3 * i],
-                        mm.normals[3 * i + 1],
-                        mm.normals[3 * i + 2],
-                    ]
-                });
-                theirs.push((p, n));
-            }
-        }
-        let mine: Vec<([f32; 3], Option<[f32; 3]>)> = ours
-            .indices
-            .iter()
-            .flatten()
-            .map(|&i| {
-                let i = i as usize;
-                (
-                    ours.positions[i].to_array(),
-                    ours.normals.as_ref().map(|n| n[i].to_array()),
-                )
-            })
-            .collect();
-        assert_eq!(mine.len(), theirs.len(), "{}: corner count", f.display());
-        assert!(mine.len() >= 6, "{}", f.display());
-        assert_eq!(mine, theirs, "{}", f.display());
+    // (file, triangles, vertices, has normals)
+    let expected = [
+        ("meshes/water.obj", 32768, 16641, true),
+        ("cornell-box/white.obj", 26, 52, false),
+        ("cornell-box/red.obj", 2, 4, false),
+        ("cornell-box/green.obj", 2, 4, false),
+        ("cornell-box/light.obj", 2, 4, false),
+    ];
+    for (file, triangles, vertices, normals) in expected {
+        let loaded = veach::scene_file::load_obj(&scenes.join(file)).unwrap();
+        assert!(loaded.warnings.is_empty(), "{file}: {:?}", loaded.warnings);
+        let m = loaded.mesh;
+        assert_eq!(m.indices.len(), triangles, "{file}: triangles");
+        assert_eq!(m.positions.len(), vertices, "{file}: vertices");
+        assert_eq!(
+            m.normals.as_ref().map(|n| n.len()),
+            normals.then_some(vertices),
+            "{file}"
+        );
+        assert!(m.uvs.is_none(), "{file}: no `vt` in the file");
     }
 }

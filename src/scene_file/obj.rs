@@ -1,18 +1,23 @@
-//! Wavefront OBJ meshes (the statements of the OBJ specification, Wavefront "Advanced Visualizer" manual,
-//! appendix B1, that describe polygonal geometry): `v` positions, `vt` texture coordinates, `vn` normals and
-//! `f` polygons, with 1-based indices (negative ones count back from the last element defined so far).
-//! Polygons are fan-triangulated and every object and group of the file is merged into one mesh with one
-//! index per vertex (a vertex for every distinct position/uv/normal triple). Grouping, smoothing and material
-//! statements (`o`, `g`, `s`, `mtllib`, `usemtl`) and points and lines (`p`, `l`) are ignored: veach
-//! materials are assigned in the scene file, so an MTL file is never read. Other statements (free-form
-//! curves and surfaces) are ignored with a warning.
+//! Wavefront OBJ meshes, parsed by the [tobj](https://docs.rs/tobj/4) crate (`tobj::load_obj_buf` with
+//! `single_index` and `triangulate`: polygons become triangle fans, one index per distinct
+//! position/uv/normal corner; points and lines ignored). Every object and group of the file is merged
+//! into one mesh. veach assigns materials in the scene file, so the material loader given to tobj never
+//! reads an MTL file: it returns an empty material list for every `mtllib`, and a missing or garbage MTL
+//! file cannot fail the load (tobj's own MTL parser can panic on a short colour such as `Kd 1 2`).
 //!
-//! Errors give the line: a number that does not parse or is not finite, a coordinate outside the supported
-//! extent ([`crate::geometry::MAX_COORDINATE`]), an index that is zero or out of range, a face of fewer than
-//! three vertices, text that is not UTF-8.
+//! tobj reports an error as a bare `tobj::LoadError` without a place. The file is read through
+//! [`LineCounter`], a `BufRead` adapter that counts the lines tobj has consumed and keeps the start of
+//! the current one, so a parse error names the line tobj was reading. tobj checks face indices only when
+//! an object is complete (at the next `o`/`g` statement or at the end of the file): those errors name
+//! the line at which the object ended, not the face. After parsing, every position, normal and texture
+//! coordinate is checked to be finite and within the supported extent
+//! ([`crate::geometry::MAX_COORDINATE`]), naming the object and the vertex.
+//!
+//! tobj ignores statements it does not know (free-form curves and surfaces) silently.
 use crate::geometry::{Mesh, MAX_COORDINATE};
 use glam::{Vec2, Vec3};
-use std::collections::HashMap;
+use std::io::{self, BufRead, Read};
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
 
 /// A problem in an OBJ file, at a line when it has one.
@@ -53,256 +58,345 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, ObjError> {
             "no such file"
         }));
     }
-    let bytes = std::fs::read(path).map_err(|e| ObjError::whole(format!("cannot read: {e}")))?;
-    parse_obj(&bytes)
+    let file =
+        std::fs::File::open(path).map_err(|e| ObjError::whole(format!("cannot open: {e}")))?;
+    parse(file)
 }
 
-/// A face corner: indices (0-based) of position, uv and normal.
-type Corner = (u32, Option<u32>, Option<u32>);
-
-/// Parses the text of an OBJ file.
+/// Parses the bytes of an OBJ file.
 pub fn parse_obj(bytes: &[u8]) -> Result<ObjMesh, ObjError> {
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = bytes[..e.valid_up_to()]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-            + 1;
-        ObjError::at(line, "not an OBJ text file (bytes that are not UTF-8 text)")
-    })?;
-    let mut positions: Vec<Vec3> = Vec::new();
-    let mut uvs: Vec<Vec2> = Vec::new();
-    let mut normals: Vec<Vec3> = Vec::new();
-    // every face's corners, with the face's line, for index checks once all vertices are known
-    let mut corners: Vec<Corner> = Vec::new();
-    let mut faces: Vec<(usize, u32, u32)> = Vec::new(); // (line, first corner, corner count)
-    let mut ignored: Option<(usize, String)> = None;
-    let mut ignored_count = 0usize;
-    let mut lines = text.lines().enumerate().peekable();
-    while let Some((i, raw)) = lines.next() {
-        let line_no = i + 1;
-        // a backslash at the end of a line continues the statement on the next one
-        let mut stmt = raw.to_string();
-        while stmt.ends_with('\\') {
-            stmt.pop();
-            match lines.next() {
-                Some((_, next)) => {
-                    stmt.push(' ');
-                    stmt.push_str(next);
-                }
-                None => break,
-            }
+    parse(bytes)
+}
+
+/// The options veach loads every OBJ file with.
+const OPTIONS: tobj::LoadOptions = tobj::LoadOptions {
+    single_index: true,
+    triangulate: true,
+    ignore_points: true,
+    ignore_lines: true,
+};
+
+fn parse(source: impl Read) -> Result<ObjMesh, ObjError> {
+    let mut reader = LineCounter::new(source);
+    // tobj's index arithmetic can overflow on absurd face indices (e.g. `f 1/-5 2/1 3/1` before any
+    // `vt`, or `f 1//6148914691236517207 …`): a panic with overflow checks (Cargo.toml enables them for
+    // tobj in every profile), otherwise a silently wrong normal. The panic is caught and reported.
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        tobj::load_obj_buf(&mut reader, &OPTIONS, |_| {
+            Ok((Vec::new(), Default::default()))
+        })
+    }));
+    let models = match result {
+        Ok(Ok((models, _no_materials))) => models,
+        Ok(Err(e)) => return Err(reader.explain(e)),
+        Err(_) => {
+            return Err(ObjError::at(
+                reader.line.max(1),
+                format!(
+                    "{}: tobj panicked (the known cause: a face index so large that tobj's index \
+                     arithmetic overflows)",
+                    reader.where_objects_end()
+                ),
+            ))
         }
-        let stmt = stmt.split('#').next().unwrap_or("");
-        let mut words = stmt.split_whitespace();
-        let Some(keyword) = words.next() else {
-            continue;
-        };
-        match keyword {
-            "v" => positions.push(point(&mut words, line_no, "vertex position", 3)?.into()),
-            "vn" => normals.push(point(&mut words, line_no, "vertex normal", 3)?.into()),
-            "vt" => {
-                let t = point(&mut words, line_no, "texture coordinate", 1)?;
-                uvs.push(Vec2::new(t[0], t[1]));
-            }
-            "f" => {
-                let first = corners.len() as u32;
-                for w in words {
-                    corners.push(corner(w, line_no, &positions, &uvs, &normals)?);
-                }
-                let n = corners.len() as u32 - first;
-                if n < 3 {
-                    return Err(ObjError::at(
-                        line_no,
-                        format!("a face needs at least 3 vertices, this one has {n}"),
-                    ));
-                }
-                faces.push((line_no, first, n));
-            }
-            "o" | "g" | "s" | "mg" | "mtllib" | "usemtl" | "usemap" | "maplib" | "p" | "l" => {}
-            other => {
-                ignored_count += 1;
-                if ignored.is_none() {
-                    ignored = Some((line_no, other.chars().take(40).collect()));
-                }
-            }
+    };
+    if reader.bytes == 0 {
+        return Err(ObjError::whole("the OBJ file is empty (0 bytes)"));
+    }
+    merge(&models, reader.line)
+}
+
+/// How much of a line an error message quotes.
+const QUOTE_MAX: usize = 60;
+
+/// A `BufRead` over `R` that counts the lines consumed so far and keeps the start of the current one,
+/// so that errors of a line-by-line parser reading through it can name their line.
+struct LineCounter<R> {
+    inner: R,
+    buf: Box<[u8]>,
+    pos: usize,
+    filled: usize,
+    /// Number (from 1) of the line the last consumed byte belongs to; 0 before any.
+    line: usize,
+    at_line_start: bool,
+    /// The first bytes of that line.
+    text: Vec<u8>,
+    bytes: u64,
+    /// The reader returned end of file.
+    eof: bool,
+    /// The last I/O error the reader returned, if any (tobj reports it only as `ReadError`).
+    io_error: Option<String>,
+}
+
+impl<R: Read> LineCounter<R> {
+    fn new(inner: R) -> Self {
+        LineCounter {
+            inner,
+            buf: vec![0; 64 * 1024].into_boxed_slice(),
+            pos: 0,
+            filled: 0,
+            line: 0,
+            at_line_start: true,
+            text: Vec::new(),
+            bytes: 0,
+            eof: false,
+            io_error: None,
         }
     }
-    // indices may refer forward: check them against the final counts
-    for &(line, first, n) in &faces {
-        for &(v, t, nn) in &corners[first as usize..(first + n) as usize] {
-            check_index(v, positions.len(), line, "vertex")?;
-            if let Some(t) = t {
-                check_index(t, uvs.len(), line, "texture coordinate")?;
-            }
-            if let Some(nn) = nn {
-                check_index(nn, normals.len(), line, "normal")?;
-            }
+
+    /// The current line, quoted for a message (without its line break, shortened if long).
+    fn quote(&self) -> String {
+        let t = String::from_utf8_lossy(&self.text);
+        let t = t.trim_end_matches(['\n', '\r']);
+        let short: String = t.chars().take(QUOTE_MAX).collect();
+        if short.len() < t.len() {
+            format!("`{}…`", short.trim_end())
+        } else {
+            format!("`{short}`")
         }
     }
-    if faces.is_empty() {
-        return Err(ObjError::whole(if positions.is_empty() {
-            "the OBJ file contains no vertices and no faces".to_string()
+
+    /// Where tobj was when it checked the faces of an object: objects end at an `o`/`g` statement or at
+    /// the end of the file.
+    fn where_objects_end(&self) -> String {
+        if self.eof {
+            format!(
+                "in the last object (ending at line {}, the end of the file)",
+                self.line
+            )
         } else {
             format!(
-                "the OBJ file contains no faces ({} vertices)",
-                positions.len()
+                "in the object ending before line {}, {}",
+                self.line,
+                self.quote()
             )
-        }));
-    }
-    // one vertex per distinct (position, uv, normal) corner, in order of first use
-    let mut mesh = Mesh::default();
-    let all_uvs = corners.iter().all(|c| c.1.is_some());
-    let all_normals = corners.iter().all(|c| c.2.is_some());
-    let mut vertex_of: HashMap<Corner, u32> = HashMap::new();
-    let mut out_uvs = Vec::new();
-    let mut out_normals = Vec::new();
-    let mut index = |c: Corner, mesh: &mut Mesh| -> u32 {
-        let key = (c.0, c.1.filter(|_| all_uvs), c.2.filter(|_| all_normals));
-        *vertex_of.entry(key).or_insert_with(|| {
-            mesh.positions.push(positions[c.0 as usize]);
-            if let Some(t) = key.1 {
-                out_uvs.push(uvs[t as usize]);
-            }
-            if let Some(n) = key.2 {
-                out_normals.push(normals[n as usize]);
-            }
-            (mesh.positions.len() - 1) as u32
-        })
-    };
-    for &(_, first, n) in &faces {
-        let c = &corners[first as usize..(first + n) as usize];
-        let a = index(c[0], &mut mesh);
-        for k in 1..c.len() - 1 {
-            let b = index(c[k], &mut mesh);
-            let d = index(c[k + 1], &mut mesh);
-            mesh.indices.push([a, b, d]);
         }
     }
-    if all_uvs {
-        mesh.uvs = Some(out_uvs);
+
+    /// A tobj error, rephrased, at the line tobj was reading.
+    fn explain(&self, e: tobj::LoadError) -> ObjError {
+        use tobj::LoadError::*;
+        let q = self.quote();
+        let at_line = |what: String| ObjError::at(self.line.max(1), what);
+        let faces = |what: &str| at_line(format!("{}: {what}", self.where_objects_end()));
+        match e {
+            ReadError => match &self.io_error {
+                Some(io) => at_line(format!("cannot read: {io}")),
+                // `BufRead::lines` fails only on I/O errors (recorded above) and on bytes that are not UTF-8
+                None => at_line(
+                    "not an OBJ text file (bytes that are not UTF-8 text on this line)".to_string(),
+                ),
+            },
+            PositionParseError => at_line(format!(
+                "{q}: a vertex position must be `v x y z` or `v x y z w`, with numbers"
+            )),
+            ColorParseError => at_line(format!(
+                "{q}: a vertex must be `v x y z`, `v x y z w` or `v x y z r g b`: wrong count of \
+                 numbers (tobj allows no comment after a statement)"
+            )),
+            ScalingByZeroError => at_line(format!("{q}: the vertex weight w is 0")),
+            TexcoordParseError => at_line(format!(
+                "{q}: a texture coordinate must be `vt u v`, with numbers"
+            )),
+            NormalParseError => {
+                at_line(format!("{q}: a normal must be `vn x y z`, with numbers"))
+            }
+            FaceParseError => at_line(format!(
+                "{q}: a face corner is not `v`, `v/vt`, `v//vn` or `v/vt/vn` with integer indices \
+                 (tobj allows no comment or line continuation after a face)"
+            )),
+            MaterialParseError => at_line(format!("{q}: `usemtl` without a material name")),
+            InvalidPolygon => faces("a face statement without vertices"),
+            FaceVertexOutOfBounds => faces(
+                "a face refers to a vertex position that does not exist (index 0, beyond the \
+                 positions defined so far, or a negative index reaching before the first)",
+            ),
+            FaceTexCoordOutOfBounds => faces(
+                "a face refers to a texture coordinate that does not exist (beyond the `vt` \
+                 defined so far, or a negative index reaching before the first)",
+            ),
+            FaceNormalOutOfBounds => faces(
+                "a face refers to a normal that does not exist (beyond the `vn` defined so far, or \
+                 a negative index reaching before the first)",
+            ),
+            FaceColorOutOfBounds => faces(
+                "a face uses a vertex without a colour while other vertices have one \
+                 (`v x y z r g b`)",
+            ),
+            other => at_line(format!("{q}: tobj: {other}")),
+        }
+    }
+}
+
+impl<R: Read> Read for LineCounter<R> {
+    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
+        let n = {
+            let avail = self.fill_buf()?;
+            let n = avail.len().min(out.len());
+            out[..n].copy_from_slice(&avail[..n]);
+            n
+        };
+        self.consume(n);
+        Ok(n)
+    }
+}
+
+impl<R: Read> BufRead for LineCounter<R> {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        while self.pos == self.filled {
+            match self.inner.read(&mut self.buf) {
+                Ok(n) => {
+                    self.pos = 0;
+                    self.filled = n;
+                    if n == 0 {
+                        self.eof = true;
+                        break;
+                    }
+                }
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    self.io_error = Some(e.to_string());
+                    return Err(e);
+                }
+            }
+        }
+        Ok(&self.buf[self.pos..self.filled])
+    }
+
+    fn consume(&mut self, amt: usize) {
+        let amt = amt.min(self.filled - self.pos);
+        let mut rest = &self.buf[self.pos..self.pos + amt];
+        while !rest.is_empty() {
+            if self.at_line_start {
+                self.line += 1;
+                self.text.clear();
+                self.at_line_start = false;
+            }
+            let end = rest.iter().position(|&b| b == b'\n');
+            let part = &rest[..end.map_or(rest.len(), |i| i + 1)];
+            let room = (4 * QUOTE_MAX).saturating_sub(self.text.len());
+            self.text.extend_from_slice(&part[..part.len().min(room)]);
+            self.at_line_start = end.is_some();
+            rest = &rest[part.len()..];
+        }
+        self.pos += amt;
+        self.bytes += amt as u64;
+    }
+}
+
+/// Checks the arrays tobj returned and merges its models into one mesh.
+fn merge(models: &[tobj::Model], lines: usize) -> Result<ObjMesh, ObjError> {
+    let mut mesh = Mesh::default();
+    let mut normals = Vec::new();
+    let mut uvs = Vec::new();
+    let mut all_normals = true;
+    let mut all_uvs = true;
+    let mut warnings = Vec::new();
+    let with_faces: Vec<&tobj::Model> = models
+        .iter()
+        .filter(|m| !m.mesh.indices.is_empty())
+        .collect();
+    if with_faces.is_empty() {
+        return Err(ObjError::whole(format!(
+            "no faces of 3 or more vertices in {lines} line(s) (tobj drops faces of 1 or 2 \
+             vertices as points and lines)"
+        )));
+    }
+    for model in with_faces {
+        let m = &model.mesh;
+        let object = format!("object `{}`", model.name);
+        let n = m.positions.len() / 3;
+        let base = mesh.positions.len();
+        if base + n > u32::MAX as usize {
+            return Err(ObjError::whole(format!(
+                "{object}: more than {} vertices in all",
+                u32::MAX
+            )));
+        }
+        // tobj numbers the vertices of an object in order of first use by its faces
+        let vertex =
+            |k: usize| format!("{object}: vertex {} of {n} (in order of first use)", k + 1);
+        for (k, p) in m.positions.chunks_exact(3).enumerate() {
+            let p = Vec3::from_slice(p);
+            check(p.to_array().as_slice(), || {
+                format!("{}: position {}", vertex(k), show(&p.to_array()))
+            })?;
+            mesh.positions.push(p);
+        }
+        for (t, tri) in m.indices.chunks_exact(3).enumerate() {
+            if let Some(&i) = tri.iter().find(|&&i| i as usize >= n) {
+                return Err(ObjError::whole(format!(
+                    "{object}: triangle {}: vertex index {i} is out of range ({n} vertices)",
+                    t + 1
+                )));
+            }
+            mesh.indices.push([0, 1, 2].map(|c| tri[c] + base as u32));
+        }
+        if m.indices.len() % 3 != 0 {
+            return Err(ObjError::whole(format!(
+                "{object}: {} indices do not make whole triangles",
+                m.indices.len()
+            )));
+        }
+        // tobj stores a normal (uv) only for corners that have one, so a partial array is unusable
+        let has = |len: usize, per: usize, what: &str, warnings: &mut Vec<String>| -> bool {
+            if len == per * n {
+                return true;
+            }
+            if len > 0 {
+                warnings.push(format!(
+                    "{object}: only {} of {n} vertices have {what}: the mesh's {what} are ignored \
+                     (every face corner needs one; tobj reads index 0 as none)",
+                    len / per
+                ));
+            }
+            false
+        };
+        if all_normals && has(m.normals.len(), 3, "normals", &mut warnings) {
+            for (k, v) in m.normals.chunks_exact(3).enumerate() {
+                check(v, || format!("{}: normal {}", vertex(k), show(v)))?;
+                normals.push(Vec3::from_slice(v));
+            }
+        } else {
+            all_normals = false;
+        }
+        if all_uvs && has(m.texcoords.len(), 2, "texture coordinates", &mut warnings) {
+            for (k, v) in m.texcoords.chunks_exact(2).enumerate() {
+                check(v, || {
+                    format!("{}: texture coordinate {}", vertex(k), show(v))
+                })?;
+                uvs.push(Vec2::from_slice(v));
+            }
+        } else {
+            all_uvs = false;
+        }
     }
     if all_normals {
-        mesh.normals = Some(out_normals);
+        mesh.normals = Some(normals);
     }
-    let mut warnings = Vec::new();
-    if let Some((line, word)) = ignored {
-        warnings.push(format!(
-            "ignored {ignored_count} unsupported statement(s), the first at line {line}: `{word}`"
-        ));
+    if all_uvs {
+        mesh.uvs = Some(uvs);
     }
     Ok(ObjMesh { mesh, warnings })
 }
 
-/// Up to three numbers of a `v`, `vn` or `vt` statement (at least `min`; missing ones are 0); finite, and
-/// for positions within the supported extent.
-fn point<'a>(
-    words: &mut impl Iterator<Item = &'a str>,
-    line: usize,
-    what: &str,
-    min: usize,
-) -> Result<[f32; 3], ObjError> {
-    let mut v = [0.0f32; 3];
-    let mut n = 0;
-    for w in words.take(3) {
-        let x: f32 = w
-            .parse()
-            .map_err(|_| ObjError::at(line, format!("{what}: `{w}` is not a number")))?;
-        if !x.is_finite() {
-            return Err(ObjError::at(
-                line,
-                format!("{what}: `{w}` is not a finite number"),
-            ));
-        }
-        if what == "vertex position" && x.abs() > MAX_COORDINATE {
-            return Err(ObjError::at(
-                line,
-                format!(
-                    "{what}: coordinate {x:e} lies outside the supported extent ±{MAX_COORDINATE:e}"
-                ),
-            ));
-        }
-        v[n] = x;
-        n += 1;
+/// Every component finite and within ±[`MAX_COORDINATE`]; `what` names the value.
+fn check(v: &[f32], what: impl Fn() -> String) -> Result<(), ObjError> {
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(ObjError::whole(format!("{}: not finite", what())));
     }
-    if n < min {
-        return Err(ObjError::at(
-            line,
-            format!("{what}: expected {min} numbers, found {n}"),
-        ));
+    if let Some(x) = v.iter().find(|x| x.abs() > MAX_COORDINATE) {
+        return Err(ObjError::whole(format!(
+            "{}: {x:e} lies outside the supported extent ±{MAX_COORDINATE:e}",
+            what()
+        )));
     }
-    Ok(v)
+    Ok(())
 }
 
-/// One `v`, `v/vt`, `v//vn` or `v/vt/vn` corner of a face, as 0-based indices; negative indices count back
-/// from the elements defined so far.
-fn corner(
-    word: &str,
-    line: usize,
-    positions: &[Vec3],
-    uvs: &[Vec2],
-    normals: &[Vec3],
-) -> Result<Corner, ObjError> {
-    let mut parts = word.split('/');
-    let resolve = |s: &str, count: usize, what: &str| -> Result<u32, ObjError> {
-        let i: i64 = s.parse().map_err(|_| {
-            ObjError::at(line, format!("face corner `{word}`: `{s}` is not an index"))
-        })?;
-        match i {
-            0 => Err(ObjError::at(
-                line,
-                format!("face corner `{word}`: {what} index 0 is invalid (OBJ indices start at 1)"),
-            )),
-            i if i < 0 => {
-                let j = count as i64 + i;
-                if j < 0 {
-                    Err(ObjError::at(
-                        line,
-                        format!(
-                            "face corner `{word}`: relative {what} index {i} reaches before the first (only {count} defined so far)"
-                        ),
-                    ))
-                } else {
-                    Ok(j as u32)
-                }
-            }
-            i if i > u32::MAX as i64 => Err(ObjError::at(
-                line,
-                format!("face corner `{word}`: {what} index {i} is out of range"),
-            )),
-            i => Ok((i - 1) as u32),
-        }
-    };
-    let v = resolve(parts.next().unwrap_or(""), positions.len(), "vertex")?;
-    let t = match parts.next() {
-        None | Some("") => None,
-        Some(s) => Some(resolve(s, uvs.len(), "texture coordinate")?),
-    };
-    let n = match parts.next() {
-        None | Some("") => None,
-        Some(s) => Some(resolve(s, normals.len(), "normal")?),
-    };
-    if parts.next().is_some() {
-        return Err(ObjError::at(
-            line,
-            format!("face corner `{word}`: expected v, v/vt, v//vn or v/vt/vn"),
-        ));
-    }
-    Ok((v, t, n))
-}
-
-fn check_index(i: u32, count: usize, line: usize, what: &str) -> Result<(), ObjError> {
-    if i as usize >= count {
-        Err(ObjError::at(
-            line,
-            format!(
-                "{what} index {} is out of range: the file defines {count}",
-                i as u64 + 1
-            ),
-        ))
-    } else {
-        Ok(())
-    }
+fn show(v: &[f32]) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
+    format!("({})", parts.join(", "))
 }
 
 #[cfg(test)]
@@ -331,15 +425,102 @@ mod tests {
     }
 
     #[test]
-    fn errors_give_the_line() {
+    fn objects_are_merged_with_offset_indices() {
+        let text = b"o a\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\no b\nv 0 0 1\nf 1 2 4\n";
+        let m = parse_obj(text).unwrap();
+        assert_eq!(m.mesh.indices, vec![[0, 1, 2], [3, 4, 5]]);
+        assert_eq!(m.mesh.positions[5], Vec3::new(0.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn parse_errors_give_the_line_tobj_was_reading() {
         let e = |t: &[u8]| parse_obj(t).err().unwrap();
-        assert_eq!(e(b"v 0 0 0\nv 1 0 0\n\nf 1 2 0\n").line, Some(4));
-        assert_eq!(e(b"v 0 0 0\nv 1 0 0\nf 1 2 3\n").line, Some(3));
-        assert_eq!(e(b"v 0 nan 0\n").line, Some(1));
-        assert_eq!(e(b"v 0 0 0\nv 1e30 0 0\n").line, Some(2));
-        assert_eq!(e(b"v 0 0\n").line, Some(1));
-        assert_eq!(e(b"v 0 0 0\nf 1 1\n").line, Some(2));
-        assert_eq!(e(b"v 0 0 0\n\xff\n").line, Some(2));
-        assert_eq!(e(b"").line, None);
+        assert_eq!(e(b"v 0 0 0\nv 1 0 zero\nv 0 0 1\n").line, Some(2));
+        assert_eq!(e(b"v 0 0 0\nv 0 0\n").line, Some(2));
+        assert_eq!(e(b"v 0 0 0\nv 1 0 0\n\nf 1 2 x\n").line, Some(4));
+        assert_eq!(e(b"v 0 0 0\n\xff\nv 0 0 0\n").line, Some(2));
+        assert_eq!(e(b"v 0 0 0\r\nvt 0\r\n").line, Some(2));
+        // without a final line break
+        assert_eq!(e(b"v 0 0 0\nvn 0 0").line, Some(2));
+        assert!(e(b"v 0 0 0\nv 0 0\n").message.contains("`v 0 0`"));
+    }
+
+    #[test]
+    fn index_errors_name_where_the_object_ended() {
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n\n")
+            .err()
+            .unwrap();
+        // the blank line 5 is the end of the file, where tobj checked the object's indices
+        assert_eq!(e.line, Some(5));
+        assert!(e.message.contains("last object"), "{}", e.message);
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\nf 1 2 3\no next\nf 1 2 3\n")
+            .err()
+            .unwrap();
+        assert_eq!(e.line, Some(6));
+        assert!(
+            e.message.contains("ending before line 6, `o next`"),
+            "{}",
+            e.message
+        );
+    }
+
+    #[test]
+    fn overflowing_indices_are_errors() {
+        let text =
+            b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 1 0\nf 1//6148914691236517207 2//1 3//1\n";
+        let e = parse_obj(text).err().unwrap();
+        assert!(e.message.contains("overflows"), "{}", e.message);
+    }
+
+    #[test]
+    fn values_are_checked_by_object_and_vertex() {
+        let e = parse_obj(b"o box\nv 0 0 0\nv 1 nan 0\nv 0 0 1\nf 1 2 3\n")
+            .err()
+            .unwrap();
+        assert!(
+            e.message.contains("object `box`: vertex 2 of 3"),
+            "{}",
+            e.message
+        );
+        assert!(
+            e.message.contains("(1.0, NaN, 0.0): not finite"),
+            "{}",
+            e.message
+        );
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 0 1\nvn 0 1e30 0\nf 1//1 2//1 3//1\n")
+            .err()
+            .unwrap();
+        assert!(
+            e.message.contains("normal (0.0, 1e30, 0.0)"),
+            "{}",
+            e.message
+        );
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 0 1\nvt 0 inf\nf 1/1 2/1 3/1\n")
+            .err()
+            .unwrap();
+        assert!(
+            e.message.contains("texture coordinate (0.0, inf)"),
+            "{}",
+            e.message
+        );
+    }
+
+    #[test]
+    fn partial_normals_are_dropped_with_a_warning() {
+        let m = parse_obj(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2 3\n").unwrap();
+        assert!(m.mesh.normals.is_none());
+        assert_eq!(m.warnings.len(), 1);
+        assert!(
+            m.warnings[0].contains("only 1 of 3 vertices have normals"),
+            "{:?}",
+            m.warnings
+        );
+    }
+
+    #[test]
+    fn empty_and_faceless_files_are_errors() {
+        assert!(parse_obj(b"").err().unwrap().message.contains("empty"));
+        let e = parse_obj(b"v 0 0 0\nv 1 0 0\nf 1 2\n").err().unwrap();
+        assert!(e.message.contains("no faces"), "{}", e.message);
     }
 }

@@ -130,6 +130,17 @@ write("meshes/garbage.mtl", garbage(200, 5))
 write("meshes/garbage-mtl.obj", "mtllib garbage.mtl\nusemtl nothing\n" + TRI + "f 1 2 3\n")
 write("meshes/missing-mtl.obj", "mtllib nowhere.mtl\n" + TRI + "f 1 2 3\n")
 write("meshes/unsupported.obj", TRI + "f 1 2 3\ncstype bspline\ncurv 0 1 1 2\n")
+# tobj checks face indices when an object ends: here at the `o` statement on line 5
+write("meshes/index-before-object.obj", TRI + "f 1 2 7\no second\nf 1 2 3\n")
+# an index whose arithmetic overflows in tobj (6148914691236517207 * 3 wraps around 2^64)
+write("meshes/overflowing-index.obj", TRI + "vn 0 1 0\nvn 0 0 1\nf 1//6148914691236517207 2//1 3//1\n")
+# one corner of three has a normal
+write("meshes/partial-normals.obj", TRI + "vn 0 1 0\nf 1//1 2 3\n")
+# tobj allows no comment after a statement: `# origin` reads as two more numbers of a vertex colour
+write("meshes/comment-after-vertex.obj", "v 0 0 0 # origin\nv 1 0 0\nv 0 0 1\nf 1 2 3\n")
+# a colour of two numbers: tobj's MTL parser panics on it, so the load shows that MTL files are not read
+write("meshes/short-colour.mtl", "newmtl m\nKd 1 2\n")
+write("meshes/short-colour-mtl.obj", "mtllib short-colour.mtl\nusemtl m\n" + TRI + "f 1 2 3\n")
 
 # ---------------------------------------------------------------------------------------------------------
 # scenes: a camera, one material, one shape, one light, one member per line, so that line numbers are known:
@@ -189,7 +200,8 @@ for name in [
     "index-out-of-range", "zero-index", "negative-index", "normal-index", "nan-coordinate", "inf-coordinate",
     "huge-coordinate", "bad-number", "short-vertex", "short-face", "bad-corner", "only-degenerate",
     "some-degenerate", "empty", "no-faces", "binary-garbage", "text-garbage", "garbage-mtl", "missing-mtl",
-    "unsupported",
+    "unsupported", "index-before-object", "overflowing-index", "partial-normals", "comment-after-vertex",
+    "short-colour-mtl",
 ]:
     # beside the lit quad, so that a mesh dropped whole still leaves a lit scene (no probe warning)
     write(f"obj-{name}.json", scene(shape=obj_shape(name) + ", " + QUAD))
