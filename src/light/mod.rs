@@ -10,6 +10,7 @@
 
 mod infinite;
 mod point;
+mod rectangle;
 mod select;
 mod sphere;
 mod spot;
@@ -17,6 +18,7 @@ mod triangle;
 
 pub use infinite::{DirectionalLight, EnvironmentLight, SceneSphere};
 pub use point::PointLight;
+pub use rectangle::RectangleLight;
 pub use select::LightSampler;
 pub use sphere::SphereLight;
 pub use spot::SpotLight;
@@ -61,6 +63,7 @@ pub struct LeSample {
 #[derive(Clone, Debug)]
 pub enum Light {
     Triangle(TriangleLight),
+    Rectangle(RectangleLight),
     Sphere(SphereLight),
     Point(PointLight),
     Spot(SpotLight),
@@ -73,6 +76,7 @@ impl Light {
     pub fn sample_li(&self, p_ref: Vec3, u: Vec2) -> Option<LiSample> {
         match self {
             Light::Triangle(l) => l.sample_li(p_ref, u),
+            Light::Rectangle(l) => l.sample_li(p_ref, u),
             Light::Sphere(l) => l.sample_li(p_ref, u),
             Light::Point(l) => l.sample_li(p_ref),
             Light::Spot(l) => l.sample_li(p_ref),
@@ -87,6 +91,7 @@ impl Light {
     pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
         match self {
             Light::Triangle(l) => l.pdf_li(p_ref, p, n),
+            Light::Rectangle(l) => l.pdf_li(p_ref, p, n),
             Light::Sphere(l) => l.pdf_li(p_ref, p, n),
             Light::Environment(l) => l.pdf_dir((p - p_ref).normalize()),
             Light::Point(_) | Light::Spot(_) | Light::Directional(_) => 0.0,
@@ -97,6 +102,7 @@ impl Light {
     pub fn sample_le(&self, u_pos: Vec2, u_dir: Vec2) -> Option<LeSample> {
         match self {
             Light::Triangle(l) => l.sample_le(u_pos, u_dir),
+            Light::Rectangle(l) => l.sample_le(u_pos, u_dir),
             Light::Sphere(l) => l.sample_le(u_pos, u_dir),
             Light::Point(l) => l.sample_le(u_dir),
             Light::Spot(l) => l.sample_le(u_dir),
@@ -112,6 +118,7 @@ impl Light {
     pub fn pdf_le(&self, n: Vec3, dir: Vec3) -> (f32, f32) {
         match self {
             Light::Triangle(l) => l.pdf_le(n, dir),
+            Light::Rectangle(l) => l.pdf_le(n, dir),
             Light::Sphere(l) => l.pdf_le(n, dir),
             Light::Point(_) => (1.0, crate::sampling::warp::UNIFORM_SPHERE_PDF),
             Light::Spot(l) => (1.0, l.pdf_dir(dir)),
@@ -125,6 +132,7 @@ impl Light {
     pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
         match self {
             Light::Triangle(l) => l.emission.le(n, w),
+            Light::Rectangle(l) => l.emission.le(n, w),
             Light::Sphere(l) => l.emission.le(n, w),
             _ => Rgb::ZERO,
         }
@@ -153,6 +161,7 @@ impl Light {
     pub fn power(&self) -> Rgb {
         match self {
             Light::Triangle(l) => l.power(),
+            Light::Rectangle(l) => l.power(),
             Light::Sphere(l) => l.power(),
             Light::Point(l) => l.power(),
             Light::Spot(l) => l.power(),

@@ -1,8 +1,10 @@
-//! Random numbers, warps from the unit square with their densities, discrete distributions and MIS heuristics.
+//! Random numbers, warps from the unit square with their densities (including spherical rectangles),
+//! discrete distributions and MIS heuristics.
 
 pub mod discrete;
 pub mod mis;
 pub mod rng;
+pub mod spherical_rectangle;
 pub mod warp;
 
 pub use discrete::{Distribution1D, Distribution2D};

@@ -3,7 +3,7 @@ use crate::camera::Camera;
 use crate::geometry::{Accel, Mesh, Sphere};
 use crate::light::{
     AreaEmission, DirectionalLight, EnvironmentLight, Light, LightSampler, PointLight, SceneSphere,
-    SphereLight, SpotLight, TriangleLight,
+    RectangleLight, SphereLight, SpotLight, TriangleLight,
 };
 use crate::material::Material;
 use crate::math::Rgb;
@@ -83,6 +83,7 @@ impl SceneBuilder {
             material,
             emission: emission.filter(|e| e.radiance.max_element() > 0.0),
             first_light: 0,
+            triangles_per_light: 1,
             name: name.to_string(),
         });
         self.mesh_shape.push((self.shapes.len() - 1) as u32);
@@ -102,6 +103,7 @@ impl SceneBuilder {
             material,
             emission: emission.filter(|e| e.radiance.max_element() > 0.0),
             first_light: 0,
+            triangles_per_light: 1,
             name: name.to_string(),
         });
         self.sphere_shape.push((self.shapes.len() - 1) as u32);
@@ -157,19 +159,18 @@ impl SceneBuilder {
             match shape.geometry {
                 ShapeGeometry::Mesh(mi) => {
                     let m = &self.meshes[mi as usize];
-                    for (ti, idx) in m.indices.iter().enumerate() {
-                        let v = m.triangle(ti);
-                        let mut n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
-                        // the same orientation rule as Scene::interaction
-                        if let Some(ns) = &m.normals {
-                            if n.dot(
-                                ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize],
-                            ) < 0.0
-                            {
-                                n = -n;
-                            }
+                    let tris: Vec<([Vec3; 3], Vec3)> = (0..m.indices.len())
+                        .map(|ti| (m.triangle(ti), light_normal(m, ti)))
+                        .collect();
+                    match rectangles(&tris, em) {
+                        Some(rects) => {
+                            shape.triangles_per_light = 2;
+                            lights.extend(rects.into_iter().map(Light::Rectangle));
                         }
-                        lights.push(Light::Triangle(TriangleLight::new(v, n, em)));
+                        None => lights.extend(
+                            tris.iter()
+                                .map(|&(v, n)| Light::Triangle(TriangleLight::new(v, n, em))),
+                        ),
                     }
                 }
                 ShapeGeometry::Sphere(si) => {
@@ -233,6 +234,32 @@ impl SceneBuilder {
             source: self.source,
         })
     }
+}
+
+/// The unit normal of triangle `ti` as an emitter: from the winding, flipped to agree with the mesh's
+/// shading normals (the same orientation rule as `Scene::interaction`).
+fn light_normal(m: &Mesh, ti: usize) -> Vec3 {
+    let v = m.triangle(ti);
+    let idx = m.indices[ti];
+    let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
+    match &m.normals {
+        Some(ns) if n.dot(ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize]) < 0.0 => -n,
+        _ => n,
+    }
+}
+
+/// An emitting mesh's triangles as rectangle lights, when every pair (2k, 2k + 1) of them is a rectangle
+/// ([`RectangleLight::from_triangle_pair`]): a `quad`, a `box`, or a mesh of rectangles triangulated two by
+/// two (an OBJ rectangle, a Mitsuba `rectangle` or `cube`). Rectangles are sampled by the solid angle they
+/// subtend, triangles only by area. A mesh that is not all rectangles stays triangle lights, so that a
+/// triangle's light index remains `first_light + tri / triangles_per_light`.
+fn rectangles(tris: &[([Vec3; 3], Vec3)], em: AreaEmission) -> Option<Vec<RectangleLight>> {
+    if tris.is_empty() || tris.len() % 2 != 0 {
+        return None;
+    }
+    tris.chunks_exact(2)
+        .map(|p| RectangleLight::from_triangle_pair(p[0].0, p[0].1, p[1].0, p[1].1, em))
+        .collect()
 }
 
 struct EnvironmentDef {

@@ -19,8 +19,12 @@ pub struct Shape {
     pub geometry: ShapeGeometry,
     pub material: u32,
     pub emission: Option<AreaEmission>,
-    /// For emitters: the light index of the first primitive (triangle i of a mesh is light `first_light + i`).
+    /// For emitters: the light index of the first primitive. Triangle i of a mesh is light
+    /// `first_light + i / triangles_per_light`.
     pub first_light: u32,
+    /// 2 when the emitting mesh became rectangle lights, one per pair of triangles (2k, 2k + 1); else 1
+    /// (see [`SceneBuilder::build`]).
+    pub triangles_per_light: u32,
     pub name: String,
 }
 
@@ -166,7 +170,9 @@ impl Scene {
                     },
                     uv,
                     shape: shape_id,
-                    light: shape.emission.map(|_| shape.first_light + tri),
+                    light: shape
+                        .emission
+                        .map(|_| shape.first_light + tri / shape.triangles_per_light),
                     t: hit.t,
                 }
             }

@@ -1,0 +1,192 @@
+//! Uniform sampling of the solid angle a planar rectangle subtends at a point: the area-preserving
+//! parametrization of spherical rectangles of Ureña, Fajardo and King, "An Area-Preserving Parametrization
+//! for Spherical Rectangles" (EGSR 2013), §3 (set-up, eqs. 1–4) and Algorithm 1 (sampling).
+//!
+//! The arithmetic is in double precision: the solid angle is a difference of angle sums near 2π and the
+//! inversion divides small quantities, both of which lose most of single precision's digits for the small
+//! and the grazing rectangles. Callers still fall back to area sampling where even that is fragile (see
+//! [`SphericalRectangle::new`]).
+use glam::{DVec3, Vec2, Vec3};
+use std::f64::consts::PI;
+
+/// Below this solid angle (sr) the rectangle is sampled by area instead: the spherical rectangle's angle
+/// sums cancel to few digits there, and area sampling is already nearly uniform in solid angle. pbrt-v4
+/// makes the same choice for its rectangular bilinear patches (`MinSphericalSampleArea`, 1e-4 there).
+pub const MIN_SOLID_ANGLE: f64 = 1e-4;
+/// Above this solid angle (sr; the hemisphere is 2π ≈ 6.283) the reference point lies nearly in the
+/// rectangle's plane over the rectangle, where the inversion divides vanishing quantities; pbrt-v4 uses the
+/// same bound for spherical triangles (`MaxSphericalSampleArea`).
+pub const MAX_SOLID_ANGLE: f64 = 6.22;
+
+/// The rectangle corner + s·ex + t·ey (s, t ∈ [0, 1], ex ⟂ ey) seen from a point `o`, in the local frame of
+/// Ureña et al. §3: origin at `o`, axes x = ex/|ex|, y = ey/|ey| and z ⟂ both, oriented so that the
+/// rectangle lies at z = z0 < 0, spanning [x0, x1] × [y0, y1].
+#[derive(Clone, Copy, Debug)]
+pub struct SphericalRectangle {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    z0: f64,
+    /// z-components of the normals of the first and third edge planes (eq. 3's b0, b1).
+    b0: f64,
+    b1: f64,
+    /// 2π − γ2 − γ3 (the constant of eq. 4).
+    k: f64,
+    /// The solid angle.
+    solid_angle: f64,
+}
+
+impl SphericalRectangle {
+    /// Sets up the spherical rectangle of the rectangle `corner + s·ex + t·ey` (perpendicular edges) seen
+    /// from `o`. None when its solid angle is outside [`MIN_SOLID_ANGLE`], [`MAX_SOLID_ANGLE`] (so that
+    /// callers fall back to area sampling: far, tiny or edge-on rectangles, and points nearly in the
+    /// rectangle's plane, where the solid angle tends to 0 beside the rectangle and to 2π over it) or not
+    /// finite.
+    #[inline]
+    pub fn new(corner: Vec3, ex: Vec3, ey: Vec3, o: Vec3) -> Option<Self> {
+        let (ex, ey) = (ex.as_dvec3(), ey.as_dvec3());
+        let (exl, eyl) = (ex.length(), ey.length());
+        let (x, y) = (ex / exl, ey / eyl);
+        let d = corner.as_dvec3() - o.as_dvec3();
+        let (x0, y0) = (d.dot(x), d.dot(y));
+        // the sign of z does not matter: the rectangle is put at negative z
+        let z0 = -d.dot(x.cross(y)).abs();
+        let (x1, y1) = (x0 + exl, y0 + eyl);
+        // normals of the planes through o and each edge (v00→v10, v10→v11, v11→v01, v01→v00), eq. 2, in
+        // closed form from the corners v_ij = (x_i, y_j, z0)
+        let n0 = DVec3::new(0.0, z0, -y0) / (z0 * z0 + y0 * y0).sqrt();
+        let n1 = DVec3::new(-z0, 0.0, x1) / (z0 * z0 + x1 * x1).sqrt();
+        let n2 = DVec3::new(0.0, -z0, y1) / (z0 * z0 + y1 * y1).sqrt();
+        let n3 = DVec3::new(z0, 0.0, -x0) / (z0 * z0 + x0 * x0).sqrt();
+        // interior angles of the spherical rectangle, eq. 3
+        let angle = |a: DVec3, b: DVec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
+        let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
+        let k = 2.0 * PI - g2 - g3;
+        let solid_angle = g0 + g1 - k;
+        if !(MIN_SOLID_ANGLE..=MAX_SOLID_ANGLE).contains(&solid_angle) {
+            return None;
+        }
+        Some(SphericalRectangle {
+            x0,
+            x1,
+            y0,
+            y1,
+            z0,
+            b0: n0.z,
+            b1: n2.z,
+            k,
+            solid_angle,
+        })
+    }
+
+    /// The solid angle (sr): the density of [`Self::sample`] is its inverse.
+    #[inline]
+    pub fn solid_angle(&self) -> f64 {
+        self.solid_angle
+    }
+
+    /// Ureña et al., Algorithm 1: maps `u` ∈ [0, 1)² to a point of the rectangle, uniformly distributed in
+    /// the solid angle seen from the reference point. Returns the point's rectangle coordinates
+    /// (s, t) ∈ [0, 1]² (the point is corner + s·ex + t·ey).
+    #[inline]
+    pub fn sample(&self, u: Vec2) -> Vec2 {
+        let (u, v) = (u.x as f64, u.y as f64);
+        // the sub-rectangle [x0, xu] × [y0, y1] has solid angle u·Ω: eq. 4 solved for its edge's angle au
+        let au = u * self.solid_angle + self.k;
+        // cos γ_u of the paper, written without the division by sin(au) (so au = π gives no 0 · ∞):
+        // fu = (cos au · b0 − b1) / sin au, cu = sign(fu) / sqrt(fu² + b0²)
+        let (s, c) = au.sin_cos();
+        let num = c * self.b0 - self.b1;
+        let den = (num * num + self.b0 * self.b0 * s * s).sqrt();
+        let cu = if den > 0.0 {
+            (if num > 0.0 { 1.0 } else { -1.0 } * s / den).clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        let xu = if cu * cu < 1.0 {
+            (-(cu * self.z0) / (1.0 - cu * cu).sqrt()).clamp(self.x0, self.x1)
+        } else if cu > 0.0 {
+            self.x0
+        } else {
+            self.x1
+        };
+        // then y uniformly in the projected height h = y / sqrt(d² + y²) along the segment at xu
+        let d2 = xu * xu + self.z0 * self.z0;
+        let h0 = self.y0 / (d2 + self.y0 * self.y0).sqrt();
+        let h1 = self.y1 / (d2 + self.y1 * self.y1).sqrt();
+        let hv = h0 + v * (h1 - h0);
+        let hv2 = hv * hv;
+        let yv = if hv2 < 1.0 - 1e-12 {
+            (hv * d2.sqrt() / (1.0 - hv2).sqrt()).clamp(self.y0, self.y1)
+        } else {
+            self.y1
+        };
+        let (w, h) = (self.x1 - self.x0, self.y1 - self.y0);
+        Vec2::new(
+            ((xu - self.x0) / w).clamp(0.0, 1.0) as f32,
+            ((yv - self.y0) / h).clamp(0.0, 1.0) as f32,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The solid angle of a rectangle seen from a point on the normal through one of its corners, at
+    /// height h, with sides a and b: Ω = atan(ab / (h sqrt(a² + b² + h²))) (the classical closed form).
+    fn corner_solid_angle(a: f64, b: f64, h: f64) -> f64 {
+        (a * b / (h * (a * a + b * b + h * h).sqrt())).atan()
+    }
+
+    #[test]
+    fn solid_angle_matches_the_closed_form() {
+        for (a, b, h) in [(1.0, 1.0, 1.0), (0.5, 2.0, 0.3), (3.0, 0.2, 4.0), (1.0, 1.0, 0.05)] {
+            let sr = SphericalRectangle::new(
+                Vec3::ZERO,
+                Vec3::new(a as f32, 0.0, 0.0),
+                Vec3::new(0.0, b as f32, 0.0),
+                Vec3::new(0.0, 0.0, h as f32),
+            )
+            .unwrap();
+            let want = corner_solid_angle(a, b, h);
+            assert!(
+                (sr.solid_angle() - want).abs() < 1e-6 * want,
+                "{a} × {b} at {h}: {} vs {want}",
+                sr.solid_angle()
+            );
+        }
+    }
+
+    #[test]
+    fn falls_back_in_the_plane_and_far_away() {
+        let (c, ex, ey) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        // in the plane beside the rectangle (Ω = 0), over it (Ω → 2π), and far away (Ω ≈ 1e-6)
+        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(2.0, 0.5, 0.0)).is_none());
+        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.5, 0.5, 1e-4)).is_none());
+        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.0, 0.0, 1000.0)).is_none());
+        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.5, 0.5, 1.0)).is_some());
+    }
+
+    #[test]
+    fn the_corners_of_the_unit_square_map_to_the_corners() {
+        // u = (0, ·) is the edge x = x0 and u = (1, ·) the edge x = x1; v = 0 / 1 are y0 / y1
+        let sr = SphericalRectangle::new(
+            Vec3::new(-0.3, -0.2, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 0.7, 0.0),
+            Vec3::new(0.1, 0.4, 0.8),
+        )
+        .unwrap();
+        for (u, want) in [
+            (Vec2::new(0.0, 0.0), Vec2::new(0.0, 0.0)),
+            (Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0)),
+            (Vec2::new(0.0, 1.0), Vec2::new(0.0, 1.0)),
+            (Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)),
+        ] {
+            let st = sr.sample(u);
+            assert!((st - want).length() < 1e-5, "{u} ↦ {st}, expected {want}");
+        }
+    }
+}
