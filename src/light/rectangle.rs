@@ -29,13 +29,7 @@ impl RectangleLight {
     /// The rectangle `corner + s·ex + t·ey` with unit normal `n` (±ex × ey, which picks the front side).
     /// None unless the edges are non-zero and perpendicular and `n` is normal to both (within
     /// [`RECTANGLE_TOLERANCE`]).
-    pub fn new(
-        corner: Vec3,
-        ex: Vec3,
-        ey: Vec3,
-        n: Vec3,
-        emission: AreaEmission,
-    ) -> Option<Self> {
+    pub fn new(corner: Vec3, ex: Vec3, ey: Vec3, n: Vec3, emission: AreaEmission) -> Option<Self> {
         let (lx, ly) = (ex.length(), ey.length());
         let area = ex.cross(ey).length();
         let tol = RECTANGLE_TOLERANCE;
@@ -203,7 +197,12 @@ mod tests {
         assert!((r.area - 2.0).abs() < 1e-6);
         assert!((r.n - tri_normal(t0)).length() < 1e-6);
         // the four corners are the quad's
-        let corners = [r.corner, r.corner + r.ex, r.corner + r.ey, r.corner + r.ex + r.ey];
+        let corners = [
+            r.corner,
+            r.corner + r.ex,
+            r.corner + r.ey,
+            r.corner + r.ex + r.ey,
+        ];
         for p in &m.positions {
             assert!(corners.iter().any(|c| (*c - *p).length() < 1e-6), "{p}");
         }
@@ -217,8 +216,16 @@ mod tests {
         assert!(
             RectangleLight::from_triangle_pair(a, tri_normal(a), b, tri_normal(b), em()).is_none()
         );
-        let trap0 = [Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::new(1.5, 1.0, 0.0)];
-        let trap1 = [Vec3::ZERO, Vec3::new(1.5, 1.0, 0.0), Vec3::new(0.5, 1.0, 0.0)];
+        let trap0 = [
+            Vec3::ZERO,
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(1.5, 1.0, 0.0),
+        ];
+        let trap1 = [
+            Vec3::ZERO,
+            Vec3::new(1.5, 1.0, 0.0),
+            Vec3::new(0.5, 1.0, 0.0),
+        ];
         assert!(RectangleLight::from_triangle_pair(
             trap0,
             tri_normal(trap0),

@@ -142,7 +142,12 @@ mod tests {
 
     #[test]
     fn solid_angle_matches_the_closed_form() {
-        for (a, b, h) in [(1.0, 1.0, 1.0), (0.5, 2.0, 0.3), (3.0, 0.2, 4.0), (1.0, 1.0, 0.05)] {
+        for (a, b, h) in [
+            (1.0, 1.0, 1.0),
+            (0.5, 2.0, 0.3),
+            (3.0, 0.2, 4.0),
+            (1.0, 1.0, 0.05),
+        ] {
             let sr = SphericalRectangle::new(
                 Vec3::ZERO,
                 Vec3::new(a as f32, 0.0, 0.0),

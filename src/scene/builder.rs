@@ -2,8 +2,8 @@ use super::{RenderDefaults, Scene, Shape, ShapeGeometry};
 use crate::camera::Camera;
 use crate::geometry::{Accel, Mesh, Sphere};
 use crate::light::{
-    AreaEmission, DirectionalLight, EnvironmentLight, Light, LightSampler, PointLight, SceneSphere,
-    RectangleLight, SphereLight, SpotLight, TriangleLight,
+    AreaEmission, DirectionalLight, EnvironmentLight, Light, LightSampler, PointLight,
+    RectangleLight, SceneSphere, SphereLight, SpotLight, TriangleLight,
 };
 use crate::material::Material;
 use crate::math::Rgb;
@@ -243,7 +243,11 @@ fn light_normal(m: &Mesh, ti: usize) -> Vec3 {
     let idx = m.indices[ti];
     let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
     match &m.normals {
-        Some(ns) if n.dot(ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize]) < 0.0 => -n,
+        Some(ns)
+            if n.dot(ns[idx[0] as usize] + ns[idx[1] as usize] + ns[idx[2] as usize]) < 0.0 =>
+        {
+            -n
+        }
         _ => n,
     }
 }
