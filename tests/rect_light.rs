@@ -23,7 +23,7 @@ use veach::integrators::IntegratorKind;
 use veach::light::{AreaEmission, Light, RectangleLight, TriangleLight};
 use veach::math::Frame;
 use veach::render::RenderOutput;
-use veach::sampling::spherical_rectangle::SphericalRectangle;
+use veach::sampling::spherical_rectangle::{RectangleFrame, SphericalRectangle};
 use veach::sampling::warp::{square_to_uniform_cone, square_to_uniform_sphere, uniform_cone_pdf};
 use veach::sampling::Sampler;
 use veach::scene::Scene;
@@ -207,7 +207,7 @@ fn assert_mc(what: &str, m: MeanStderr, expected: f64, max_rel_stderr: f64) {
 fn the_reference_points_cover_both_sampling_modes() {
     let l = test_rect(false);
     for (name, p, solid) in reference_points(&l) {
-        let sr = SphericalRectangle::new(l.corner, l.ex, l.ey, p);
+        let sr = SphericalRectangle::new(&RectangleFrame::new(l.corner, l.ex, l.ey), p);
         assert_eq!(sr.is_some(), solid, "{name}: sampled by solid angle?");
         // where the spherical rectangle is used, its solid angle is the quadrature's
         if let Some(sr) = sr {

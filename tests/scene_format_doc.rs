@@ -40,8 +40,17 @@ fn the_documented_example_is_the_example_scene_and_it_loads() {
     assert!((scene.spheres[0].radius - 0.6).abs() < 1e-6);
     // floor 2 + wall 2 + box 12 + mirror 2 + lamp 2 + panel 2 + pane 2
     assert_eq!(scene.triangle_count(), 24);
-    // lamp 2 triangles + panel 2 triangles + point, spot, directional, environment
-    assert_eq!(scene.lights.len(), 8);
+    // the lamp (an OBJ rectangle) and the panel (a quad) are one rectangle light each, sampled by solid
+    // angle; then point, spot, directional, environment
+    assert_eq!(scene.lights.len(), 6);
+    assert_eq!(
+        scene
+            .lights
+            .iter()
+            .filter(|l| matches!(l, veach::light::Light::Rectangle(_)))
+            .count(),
+        2
+    );
 
     let mut scene = scene;
     scene.camera = scene.camera.with_resolution(16, 12).unwrap();

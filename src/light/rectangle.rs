@@ -1,7 +1,7 @@
 use super::{AreaEmission, LeSample, LiSample};
 use crate::math::Rgb;
 use crate::sampling::area_to_solid_angle;
-use crate::sampling::spherical_rectangle::SphericalRectangle;
+use crate::sampling::spherical_rectangle::{RectangleFrame, SphericalRectangle};
 use glam::{Vec2, Vec3};
 
 /// Relative tolerance of [`RectangleLight::from_triangle_pair`]: how far from a parallelogram, and from
@@ -13,7 +13,8 @@ const RECTANGLE_TOLERANCE: f32 = 1e-5;
 /// of an emitting quad (two triangles in the BVH). Seen from a reference point it is sampled uniformly in
 /// the solid angle it subtends (Ureña, Fajardo and King 2013, [`SphericalRectangle`]), and by area where
 /// that is fragile (solid angle below 1e-4 sr or near 2π: far away, edge-on, or from nearly in its plane).
-/// Emitted rays start uniformly by area, like a triangle light's.
+/// Emitted rays start uniformly by area, like a triangle light's. Build it with [`RectangleLight::new`] (its
+/// fields are public for reading; it keeps derived data in sync with them).
 #[derive(Clone, Debug)]
 pub struct RectangleLight {
     pub corner: Vec3,
@@ -23,6 +24,11 @@ pub struct RectangleLight {
     pub n: Vec3,
     pub area: f32,
     pub emission: AreaEmission,
+    /// Unit vectors along the edges.
+    ux: Vec3,
+    uy: Vec3,
+    /// The rectangle in double precision, for the solid-angle parametrization.
+    frame: RectangleFrame,
 }
 
 impl RectangleLight {
@@ -48,6 +54,9 @@ impl RectangleLight {
             n,
             area,
             emission,
+            ux: ex / lx,
+            uy: ey / ly,
+            frame: RectangleFrame::new(corner, ex, ey),
         })
     }
 
@@ -93,13 +102,17 @@ impl RectangleLight {
     /// The solid-angle parametrization from `p_ref`, or None where the light is sampled by area.
     #[inline]
     fn spherical(&self, p_ref: Vec3) -> Option<SphericalRectangle> {
-        SphericalRectangle::new(self.corner, self.ex, self.ey, p_ref)
+        SphericalRectangle::new(&self.frame, p_ref)
     }
 
     #[inline]
     pub fn sample_li(&self, p_ref: Vec3, u: Vec2) -> Option<LiSample> {
         let (p, solid) = match self.spherical(p_ref) {
-            Some(sr) => (self.point(sr.sample(u)), Some(sr.solid_angle())),
+            Some(sr) => {
+                let ab = sr.sample(u);
+                let p = self.corner + ab.x * self.ux + ab.y * self.uy;
+                (p, Some(sr.solid_angle()))
+            }
             None => (self.point(u), None),
         };
         let d = p - p_ref;

@@ -18,9 +18,38 @@ pub const MIN_SOLID_ANGLE: f64 = 1e-4;
 /// same bound for spherical triangles (`MaxSphericalSampleArea`).
 pub const MAX_SOLID_ANGLE: f64 = 6.22;
 
-/// The rectangle corner + s·ex + t·ey (s, t ∈ [0, 1], ex ⟂ ey) seen from a point `o`, in the local frame of
-/// Ureña et al. §3: origin at `o`, axes x = ex/|ex|, y = ey/|ey| and z ⟂ both, oriented so that the
-/// rectangle lies at z = z0 < 0, spanning [x0, x1] × [y0, y1].
+/// A rectangle corner + s·ex + t·ey (s, t ∈ [0, 1], ex ⟂ ey) as its corner, unit edge directions and edge
+/// lengths, in double precision: what [`SphericalRectangle::new`] needs, computed once per light.
+#[derive(Clone, Copy, Debug)]
+pub struct RectangleFrame {
+    corner: DVec3,
+    x: DVec3,
+    y: DVec3,
+    z: DVec3,
+    len_x: f64,
+    len_y: f64,
+}
+
+impl RectangleFrame {
+    /// The frame of the rectangle `corner + s·ex + t·ey`; the edges must be non-zero and perpendicular.
+    pub fn new(corner: Vec3, ex: Vec3, ey: Vec3) -> Self {
+        let (ex, ey) = (ex.as_dvec3(), ey.as_dvec3());
+        let (len_x, len_y) = (ex.length(), ey.length());
+        let (x, y) = (ex / len_x, ey / len_y);
+        RectangleFrame {
+            corner: corner.as_dvec3(),
+            x,
+            y,
+            z: x.cross(y).normalize(),
+            len_x,
+            len_y,
+        }
+    }
+}
+
+/// The rectangle of a [`RectangleFrame`] seen from a point `o`, in the local frame of Ureña et al. §3:
+/// origin at `o`, axes x = ex/|ex|, y = ey/|ey| and z ⟂ both, oriented so that the rectangle lies at
+/// z = z0 < 0, spanning [x0, x1] × [y0, y1].
 #[derive(Clone, Copy, Debug)]
 pub struct SphericalRectangle {
     x0: f64,
@@ -28,7 +57,7 @@ pub struct SphericalRectangle {
     y0: f64,
     y1: f64,
     z0: f64,
-    /// z-components of the normals of the first and third edge planes (eq. 3's b0, b1).
+    /// z-components of the unit normals of the first and third edge planes (eq. 3's b0, b1).
     b0: f64,
     b1: f64,
     /// 2π − γ2 − γ3 (the constant of eq. 4).
@@ -38,32 +67,40 @@ pub struct SphericalRectangle {
 }
 
 impl SphericalRectangle {
-    /// Sets up the spherical rectangle of the rectangle `corner + s·ex + t·ey` (perpendicular edges) seen
-    /// from `o`. None when its solid angle is outside [`MIN_SOLID_ANGLE`], [`MAX_SOLID_ANGLE`] (so that
-    /// callers fall back to area sampling: far, tiny or edge-on rectangles, and points nearly in the
-    /// rectangle's plane, where the solid angle tends to 0 beside the rectangle and to 2π over it) or not
-    /// finite.
+    /// Sets up the spherical rectangle of `rect` seen from `o`. None when its solid angle is outside
+    /// [`MIN_SOLID_ANGLE`], [`MAX_SOLID_ANGLE`] (so that callers fall back to area sampling: far, tiny or
+    /// edge-on rectangles, and points nearly in the rectangle's plane, where the solid angle tends to 0
+    /// beside the rectangle and to 2π over it) or not finite.
     #[inline]
-    pub fn new(corner: Vec3, ex: Vec3, ey: Vec3, o: Vec3) -> Option<Self> {
-        let (ex, ey) = (ex.as_dvec3(), ey.as_dvec3());
-        let (exl, eyl) = (ex.length(), ey.length());
-        let (x, y) = (ex / exl, ey / eyl);
-        let d = corner.as_dvec3() - o.as_dvec3();
-        let (x0, y0) = (d.dot(x), d.dot(y));
+    pub fn new(rect: &RectangleFrame, o: Vec3) -> Option<Self> {
+        let d = rect.corner - o.as_dvec3();
+        let (x0, y0) = (d.dot(rect.x), d.dot(rect.y));
         // the sign of z does not matter: the rectangle is put at negative z
-        let z0 = -d.dot(x.cross(y)).abs();
-        let (x1, y1) = (x0 + exl, y0 + eyl);
-        // normals of the planes through o and each edge (v00→v10, v10→v11, v11→v01, v01→v00), eq. 2, in
-        // closed form from the corners v_ij = (x_i, y_j, z0)
-        let n0 = DVec3::new(0.0, z0, -y0) / (z0 * z0 + y0 * y0).sqrt();
-        let n1 = DVec3::new(-z0, 0.0, x1) / (z0 * z0 + x1 * x1).sqrt();
-        let n2 = DVec3::new(0.0, -z0, y1) / (z0 * z0 + y1 * y1).sqrt();
-        let n3 = DVec3::new(z0, 0.0, -x0) / (z0 * z0 + x0 * x0).sqrt();
-        // interior angles of the spherical rectangle, eq. 3
-        let angle = |a: DVec3, b: DVec3| (-a.dot(b)).clamp(-1.0, 1.0).acos();
-        let (g0, g1, g2, g3) = (angle(n0, n1), angle(n1, n2), angle(n2, n3), angle(n3, n0));
-        let k = 2.0 * PI - g2 - g3;
-        let solid_angle = g0 + g1 - k;
+        let z0 = -d.dot(rect.z).abs();
+        let (x1, y1) = (x0 + rect.len_x, y0 + rect.len_y);
+        // The edge planes through o (eq. 2) have the normals n0 ∝ (0, z0, −y0), n1 ∝ (−z0, 0, x1),
+        // n2 ∝ (0, −z0, y1), n3 ∝ (z0, 0, −x0), and the interior angle γ between consecutive ones (eq. 3)
+        // has cos γ = −n_a · n_b and sin γ = |n_a × n_b|. With these normals both take a closed form: at the
+        // corner (x_i, y_j), cos γ ∝ ±x_i y_j and sin γ ∝ |z0| r_ij, r_ij the corner's distance from o (the
+        // common factor |n_a||n_b| cancels in atan2). Only the sums γ0 + γ1 and γ2 + γ3 enter (Ω = Σγ − 2π,
+        // k = 2π − γ2 − γ3): each pair is added as a product of rotations and its angle, in [0, 2π), taken
+        // by one atan2. Two atan2 and four square roots instead of four normalizations and four acos, with
+        // no loss of precision near γ = 0 or π.
+        let h = -z0;
+        let z2 = z0 * z0;
+        let r = |x: f64, y: f64| (x * x + y * y + z2).sqrt();
+        let pair_sum = |(c1, s1): (f64, f64), (c2, s2): (f64, f64)| {
+            let g = (s1 * c2 + c1 * s2).atan2(c1 * c2 - s1 * s2);
+            if g < 0.0 {
+                g + 2.0 * PI
+            } else {
+                g
+            }
+        };
+        let g01 = pair_sum((x1 * y0, h * r(x1, y0)), (-x1 * y1, h * r(x1, y1)));
+        let g23 = pair_sum((x0 * y1, h * r(x0, y1)), (-x0 * y0, h * r(x0, y0)));
+        let k = 2.0 * PI - g23;
+        let solid_angle = g01 - k;
         if !(MIN_SOLID_ANGLE..=MAX_SOLID_ANGLE).contains(&solid_angle) {
             return None;
         }
@@ -73,8 +110,8 @@ impl SphericalRectangle {
             y0,
             y1,
             z0,
-            b0: n0.z,
-            b1: n2.z,
+            b0: -y0 / (z2 + y0 * y0).sqrt(),
+            b1: y1 / (z2 + y1 * y1).sqrt(),
             k,
             solid_angle,
         })
@@ -87,8 +124,8 @@ impl SphericalRectangle {
     }
 
     /// Ureña et al., Algorithm 1: maps `u` ∈ [0, 1)² to a point of the rectangle, uniformly distributed in
-    /// the solid angle seen from the reference point. Returns the point's rectangle coordinates
-    /// (s, t) ∈ [0, 1]² (the point is corner + s·ex + t·ey).
+    /// the solid angle seen from the reference point. Returns the point's distances from the corner along
+    /// the two edges, in [0, |ex|] × [0, |ey|] (the point is corner + a·ex/|ex| + b·ey/|ey|: no division).
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec2 {
         let (u, v) = (u.x as f64, u.y as f64);
@@ -122,11 +159,7 @@ impl SphericalRectangle {
         } else {
             self.y1
         };
-        let (w, h) = (self.x1 - self.x0, self.y1 - self.y0);
-        Vec2::new(
-            ((xu - self.x0) / w).clamp(0.0, 1.0) as f32,
-            ((yv - self.y0) / h).clamp(0.0, 1.0) as f32,
-        )
+        Vec2::new((xu - self.x0) as f32, (yv - self.y0) as f32)
     }
 }
 
@@ -148,13 +181,12 @@ mod tests {
             (3.0, 0.2, 4.0),
             (1.0, 1.0, 0.05),
         ] {
-            let sr = SphericalRectangle::new(
+            let rect = RectangleFrame::new(
                 Vec3::ZERO,
                 Vec3::new(a as f32, 0.0, 0.0),
                 Vec3::new(0.0, b as f32, 0.0),
-                Vec3::new(0.0, 0.0, h as f32),
-            )
-            .unwrap();
+            );
+            let sr = SphericalRectangle::new(&rect, Vec3::new(0.0, 0.0, h as f32)).unwrap();
             let want = corner_solid_angle(a, b, h);
             assert!(
                 (sr.solid_angle() - want).abs() < 1e-6 * want,
@@ -166,29 +198,28 @@ mod tests {
 
     #[test]
     fn falls_back_in_the_plane_and_far_away() {
-        let (c, ex, ey) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        let rect = RectangleFrame::new(Vec3::ZERO, Vec3::X, Vec3::Y);
         // in the plane beside the rectangle (Ω = 0), over it (Ω → 2π), and far away (Ω ≈ 1e-6)
-        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(2.0, 0.5, 0.0)).is_none());
-        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.5, 0.5, 1e-4)).is_none());
-        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.0, 0.0, 1000.0)).is_none());
-        assert!(SphericalRectangle::new(c, ex, ey, Vec3::new(0.5, 0.5, 1.0)).is_some());
+        assert!(SphericalRectangle::new(&rect, Vec3::new(2.0, 0.5, 0.0)).is_none());
+        assert!(SphericalRectangle::new(&rect, Vec3::new(0.5, 0.5, 1e-4)).is_none());
+        assert!(SphericalRectangle::new(&rect, Vec3::new(0.0, 0.0, 1000.0)).is_none());
+        assert!(SphericalRectangle::new(&rect, Vec3::new(0.5, 0.5, 1.0)).is_some());
     }
 
     #[test]
     fn the_corners_of_the_unit_square_map_to_the_corners() {
         // u = (0, ·) is the edge x = x0 and u = (1, ·) the edge x = x1; v = 0 / 1 are y0 / y1
-        let sr = SphericalRectangle::new(
+        let rect = RectangleFrame::new(
             Vec3::new(-0.3, -0.2, 0.0),
             Vec3::new(1.0, 0.0, 0.0),
             Vec3::new(0.0, 0.7, 0.0),
-            Vec3::new(0.1, 0.4, 0.8),
-        )
-        .unwrap();
+        );
+        let sr = SphericalRectangle::new(&rect, Vec3::new(0.1, 0.4, 0.8)).unwrap();
         for (u, want) in [
             (Vec2::new(0.0, 0.0), Vec2::new(0.0, 0.0)),
             (Vec2::new(1.0, 0.0), Vec2::new(1.0, 0.0)),
-            (Vec2::new(0.0, 1.0), Vec2::new(0.0, 1.0)),
-            (Vec2::new(1.0, 1.0), Vec2::new(1.0, 1.0)),
+            (Vec2::new(0.0, 1.0), Vec2::new(0.0, 0.7)),
+            (Vec2::new(1.0, 1.0), Vec2::new(1.0, 0.7)),
         ] {
             let st = sr.sample(u);
             assert!((st - want).length() < 1e-5, "{u} ↦ {st}, expected {want}");
