@@ -258,7 +258,7 @@ fn light_normal(m: &Mesh, ti: usize) -> Vec3 {
 /// subtend, triangles only by area. A mesh that is not all rectangles stays triangle lights, so that a
 /// triangle's light index remains `first_light + tri / triangles_per_light`.
 fn rectangles(tris: &[([Vec3; 3], Vec3)], em: AreaEmission) -> Option<Vec<RectangleLight>> {
-    if tris.is_empty() || tris.len() % 2 != 0 {
+    if tris.is_empty() || !tris.len().is_multiple_of(2) {
         return None;
     }
     tris.chunks_exact(2)
