@@ -20,6 +20,7 @@ use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
 use veach::geometry::Mesh;
 use veach::integrators::IntegratorKind;
+use veach::light::SOLID_ANGLE_SAMPLING_MIN;
 use veach::light::{AreaEmission, Light, RectangleLight, TriangleLight};
 use veach::math::Frame;
 use veach::render::RenderOutput;
@@ -209,6 +210,20 @@ fn the_reference_points_cover_both_sampling_modes() {
     for (name, p, solid) in reference_points(&l) {
         let sr = SphericalRectangle::new(&RectangleFrame::new(l.corner, l.ex, l.ey), p);
         assert_eq!(sr.is_some(), solid, "{name}: sampled by solid angle?");
+        // the light uses it only where its solid angle may reach SOLID_ANGLE_SAMPLING_MIN: A / d_min² with
+        // the nearest point found here by brute force over the rectangle
+        let d_min2 = (0..=200)
+            .flat_map(|i| (0..=200).map(move |j| (i as f64 / 200.0, j as f64 / 200.0)))
+            .map(|(s, t)| (point_at(&l, s, t) - p.as_dvec3()).length_squared())
+            .fold(f64::INFINITY, f64::min);
+        let gate = l.area as f64 >= SOLID_ANGLE_SAMPLING_MIN as f64 * d_min2;
+        assert_eq!(
+            l.samples_solid_angle(p),
+            gate,
+            "{name}: light's choice of solid-angle sampling (A / d_min² = {})",
+            l.area as f64 / d_min2
+        );
+        let sr = sr.filter(|_| gate);
         // where the spherical rectangle is used, its solid angle is the quadrature's
         if let Some(sr) = sr {
             let q = solid_angle_quadrature(&l, p);

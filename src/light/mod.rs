@@ -18,7 +18,7 @@ mod triangle;
 
 pub use infinite::{DirectionalLight, EnvironmentLight, SceneSphere};
 pub use point::PointLight;
-pub use rectangle::RectangleLight;
+pub use rectangle::{RectangleLight, SOLID_ANGLE_SAMPLING_MIN};
 pub use select::LightSampler;
 pub use sphere::SphereLight;
 pub use spot::SpotLight;

@@ -9,10 +9,20 @@ use glam::{Vec2, Vec3};
 /// move a vertex by a few 1e-7 of the shape's size).
 const RECTANGLE_TOLERANCE: f32 = 1e-5;
 
+/// Where the light's solid angle cannot reach this (steradians, bounded by A / d² with d the distance to
+/// its nearest point) it is sampled by area. Area sampling's solid-angle density is proportional to r²/|cos θ| over the light; when the light
+/// subtends a small angle this factor varies little across it, so uniform solid-angle sampling removes
+/// little variance but costs its set-up. Measured on cornell-caustic (a 0.5 m light 1–2 m from what it
+/// lights, Ω ≈ 0.06–0.25 sr): solid-angle sampling everywhere gave relMSE × 0.998 at equal samples for
+/// +16–30 % time per sample (benches/README.md); with this bound the scene pays almost nothing, while a
+/// large light close by (Ω of a steradian or more, where the variance drops 50-fold, tests/rect_light.rs)
+/// keeps solid-angle sampling.
+pub const SOLID_ANGLE_SAMPLING_MIN: f32 = 0.3;
+
 /// One emitting rectangle corner + s·ex + t·ey, s, t ∈ [0, 1], with perpendicular edges ex ⟂ ey: the light
 /// of an emitting quad (two triangles in the BVH). Seen from a reference point it is sampled uniformly in
 /// the solid angle it subtends (Ureña, Fajardo and King 2013, [`SphericalRectangle`]), and by area where
-/// that is fragile (solid angle below 1e-4 sr or near 2π: far away, edge-on, or from nearly in its plane).
+/// that gains little (below [`SOLID_ANGLE_SAMPLING_MIN`]) or is fragile (near 2π: from nearly in its plane).
 /// Emitted rays start uniformly by area, like a triangle light's. Build it with [`RectangleLight::new`] (its
 /// fields are public for reading; it keeps derived data in sync with them).
 #[derive(Clone, Debug)]
@@ -99,9 +109,26 @@ impl RectangleLight {
         self.corner + st.x * self.ex + st.y * self.ey
     }
 
+    /// Whether the light is sampled by solid angle from `p_ref` rather than by area: when its solid angle
+    /// may reach [`SOLID_ANGLE_SAMPLING_MIN`], bounded by A / d², d the distance from `p_ref` to the nearest
+    /// point of the rectangle (a few multiplications; the spherical rectangle may still decline, see
+    /// [`SphericalRectangle::new`]). The choice depends on `p_ref` alone, so `sample_li` and `pdf_li`
+    /// agree.
+    #[inline]
+    pub fn samples_solid_angle(&self, p_ref: Vec3) -> bool {
+        let q = p_ref - self.corner;
+        let (lx, ly) = (self.ex.length(), self.ey.length());
+        let (s, t) = (q.dot(self.ux), q.dot(self.uy));
+        let nearest = self.corner + s.clamp(0.0, lx) * self.ux + t.clamp(0.0, ly) * self.uy;
+        self.area >= SOLID_ANGLE_SAMPLING_MIN * (p_ref - nearest).length_squared()
+    }
+
     /// The solid-angle parametrization from `p_ref`, or None where the light is sampled by area.
     #[inline]
     fn spherical(&self, p_ref: Vec3) -> Option<SphericalRectangle> {
+        if !self.samples_solid_angle(p_ref) {
+            return None;
+        }
         SphericalRectangle::new(&self.frame, p_ref)
     }
 
