@@ -101,7 +101,7 @@ impl Camera {
     /// The same camera with another image resolution (the vertical field of view is kept).
     pub fn with_resolution(&self, width: u32, height: u32) -> Result<Self, String> {
         let fov = 2.0 * self.tan_half.atan().to_degrees();
-        Camera::new(
+        let c = Camera::new(
             self.position,
             self.position + self.frame.n,
             self.frame.t,
@@ -110,7 +110,20 @@ impl Camera {
             height,
             self.lens_radius,
             self.focus_distance,
-        )
+        )?;
+        Ok(if self.is_mirrored() { c.mirrored() } else { c })
+    }
+
+    /// The mirror image: the image's right becomes (up × viewing direction) instead of (viewing direction ×
+    /// up), as a Mitsuba sensor whose `to_world` has a negative determinant (e.g. `<scale x="-1"/>`).
+    pub fn mirrored(mut self) -> Self {
+        self.frame.s = -self.frame.s;
+        self
+    }
+
+    /// True for a [`Camera::mirrored`] camera.
+    pub fn is_mirrored(&self) -> bool {
+        self.frame.s.dot(self.frame.n.cross(self.frame.t)) < 0.0
     }
 
     /// True for a pinhole: the lens is a single point, never hit by rays, never sampled as an area.

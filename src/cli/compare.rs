@@ -115,7 +115,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
                 a.reference.display()
             )
         })?;
-        let hash = scene_hash(&a.scene)?;
+        let hash = scene_hash(&a.scene, &a.est.define)?;
         if r.identity.scene_hash != hash {
             bail!(
                 "{} was rendered from another scene ({}, hash {}) than {} (hash {hash})",
@@ -130,7 +130,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
         }
         reference_seed = Some(r.identity.seed);
     }
-    let scene = load_scene(&a.scene, resolution)?;
+    let scene = load_scene(&a.scene, resolution, &a.est.define)?;
     let load_time = t_load.elapsed();
     let (w, h) = (scene.camera.width, scene.camera.height);
     if (w, h) != (rw, rh) {

@@ -79,9 +79,12 @@ pub struct EstimatorArgs {
     /// Largest number of path segments: 1 = emitters only, 2 = direct lighting, … [default: scene, else 16].
     #[arg(long)]
     pub max_depth: Option<u32>,
-    /// Russian roulette starts after this many segments.
-    #[arg(long, default_value_t = 5)]
-    pub rr_depth: u32,
+    /// Russian roulette starts after this many segments [default: the scene's, else 5].
+    #[arg(long)]
+    pub rr_depth: Option<u32>,
+    /// Set a Mitsuba XML scene parameter: `$NAME` in the file becomes VALUE (repeatable).
+    #[arg(short = 'D', value_name = "NAME=VALUE", value_parser = parse_define)]
+    pub define: Vec<(String, String)>,
     /// Random seed [default: the scene's render.seed, else 0]. Same seed, same image, whatever --threads.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -121,15 +124,29 @@ impl EstimatorArgs {
         Ok(IntegratorSettings {
             kind,
             max_depth,
-            rr_depth: self.rr_depth,
+            rr_depth: self.rr_depth.unwrap_or(scene.defaults.rr_depth),
             mis,
             aux,
+            hide_emitters: scene.defaults.hide_emitters,
         })
     }
 
     pub fn seed(&self, scene: &Scene) -> u64 {
         self.seed.unwrap_or(scene.defaults.seed)
     }
+}
+
+/// `NAME=VALUE` of `-D`.
+pub fn parse_define(s: &str) -> std::result::Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Err(format!(
+            "'{k}' is not a parameter name (letters, digits, _)"
+        ));
+    }
+    Ok((k.to_string(), v.to_string()))
 }
 
 pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -176,8 +193,13 @@ pub fn main() -> i32 {
 }
 
 /// Loads a scene file, printing its warnings; applies a resolution override.
-pub fn load_scene(path: &Path, resolution: Option<(u32, u32)>) -> Result<Scene> {
-    let (mut scene, warnings) = crate::scene_file::load(path).map_err(|e| anyhow!("{e}"))?;
+pub fn load_scene(
+    path: &Path,
+    resolution: Option<(u32, u32)>,
+    defines: &[(String, String)],
+) -> Result<Scene> {
+    let (mut scene, warnings) =
+        crate::scene_file::load_with(path, defines).map_err(|e| anyhow!("{e}"))?;
     for w in warnings {
         eprintln!("warning: {w}");
     }
@@ -188,8 +210,12 @@ pub fn load_scene(path: &Path, resolution: Option<(u32, u32)>) -> Result<Scene> 
 }
 
 /// Hash of a scene file's bytes, naming the scene in reference files.
-pub fn scene_hash(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+/// The `-D` parameters (Mitsuba XML) are part of the scene: they are hashed after the bytes, when given.
+pub fn scene_hash(path: &Path, defines: &[(String, String)]) -> Result<String> {
+    let mut bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for (k, v) in defines {
+        bytes.extend_from_slice(format!("\0-D {k}={v}").as_bytes());
+    }
     Ok(crate::reference::hash_bytes(&bytes))
 }
 

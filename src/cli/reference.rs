@@ -54,8 +54,8 @@ pub struct MergeArgs {
 }
 
 pub fn run(a: ReferenceArgs) -> Result<i32> {
-    let scene = load_scene(&a.scene, a.est.resolution)?;
-    let hash = scene_hash(&a.scene)?;
+    let scene = load_scene(&a.scene, a.est.resolution, &a.est.define)?;
+    let hash = scene_hash(&a.scene, &a.est.define)?;
     let kind = a.integrator.kind();
     let integrator = a.est.settings(&scene, kind, AuxRequest::default())?;
     let seed = a.est.seed(&scene);

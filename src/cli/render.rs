@@ -113,7 +113,7 @@ fn replay(
 
 pub fn run(a: RenderArgs) -> Result<i32> {
     let t_load = Instant::now();
-    let scene = load_scene(&a.scene, a.est.resolution)?;
+    let scene = load_scene(&a.scene, a.est.resolution, &a.est.define)?;
     let load_time = t_load.elapsed();
     let kind = match a.integrator {
         Some(i) => i.kind(),

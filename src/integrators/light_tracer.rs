@@ -25,7 +25,9 @@ pub fn sample(
     );
     ts.light_paths += 1;
     let record = ts.aux.enabled();
-    for s in 1..=buf.light.len() {
+    // s = 1 (t = 1) is the path of one segment, the emitter seen directly: left out by hide_emitters
+    let s_min = if settings.hide_emitters { 2 } else { 1 };
+    for s in s_min..=buf.light.len() {
         if let Some(conn) =
             connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays)
         {

@@ -62,6 +62,9 @@ pub struct IntegratorSettings {
     pub rr_depth: u32,
     pub mis: MisHeuristic,
     pub aux: AuxRequest,
+    /// Leave out paths of one segment: emitters (and the environment) seen directly by the camera, as
+    /// Mitsuba's `hide_emitters`. Reflections of emitters are kept.
+    pub hide_emitters: bool,
 }
 
 impl Default for IntegratorSettings {
@@ -72,6 +75,7 @@ impl Default for IntegratorSettings {
             rr_depth: 5,
             mis: MisHeuristic::Balance,
             aux: AuxRequest::default(),
+            hide_emitters: false,
         }
     }
 }

@@ -47,7 +47,8 @@ pub fn li(
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
             // escaped: the environment's radiance, MIS-weighted against next-event estimation
-            if let Some(env) = scene.environment {
+            let hidden = segments == 1 && settings.hide_emitters;
+            if let (Some(env), false) = (scene.environment, hidden) {
                 let le = scene.lights[env as usize].radiance_from(ray.d);
                 if le != Rgb::ZERO {
                     let w = if prev_delta {
@@ -73,7 +74,8 @@ pub fn li(
                 scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
             )
         });
-        if let Some(light) = si.light {
+        let hidden = segments == 1 && settings.hide_emitters;
+        if let (Some(light), false) = (si.light, hidden) {
             let le = scene.lights[light as usize].le(si.ng, wo);
             if le != Rgb::ZERO {
                 let w = if prev_delta {

@@ -37,6 +37,10 @@ pub struct RenderDefaults {
     pub spp: u32,
     pub max_depth: u32,
     pub seed: u64,
+    /// Russian roulette starts once a path has this many segments.
+    pub rr_depth: u32,
+    /// Drop paths of one segment (emitters and the environment seen directly; Mitsuba's `hide_emitters`).
+    pub hide_emitters: bool,
 }
 
 impl Default for RenderDefaults {
@@ -46,6 +50,8 @@ impl Default for RenderDefaults {
             spp: 64,
             max_depth: 16,
             seed: 0,
+            rr_depth: 5,
+            hide_emitters: false,
         }
     }
 }

@@ -2,10 +2,11 @@
 //! required fields, wrong types and non-finite numbers are errors naming the JSON path and line/column;
 //! references (material names, files) are checked after parsing, with the same precision.
 use super::locate::locate;
+use super::shared::transformed_sphere;
 use super::{obj, SceneError, Warnings};
 use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
-use crate::geometry::{Mesh, Sphere};
+use crate::geometry::Mesh;
 use crate::light::{AreaEmission, SpotLight};
 use crate::material::{Material, MaterialKind, Roughness, Texture};
 use crate::math::Transform;
@@ -647,30 +648,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     return Err(ctx.err(&format!("{path}.radius"), "radius must be positive"));
                 }
                 // a similarity transform maps a sphere to a sphere
-                let c = xf.point(v3(center));
-                let sx = xf.vector(Vec3::X).length();
-                let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
-                // all three image axes mutually perpendicular (no shear)
-                let (ex, ey, ez) = (xf.vector(Vec3::X), xf.vector(Vec3::Y), xf.vector(Vec3::Z));
-                let ortho = ex.dot(ey).abs() < 1e-4 * sx * sy
-                    && ex.dot(ez).abs() < 1e-4 * sx * sz
-                    && ey.dot(ez).abs() < 1e-4 * sy * sz;
-                if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
-                    return Err(ctx.err(
-                        &format!("{path}.transform"),
-                        "a sphere's transform must be a similarity (rotation, uniform scale, translation)",
-                    ));
-                }
-                b.sphere(
-                    &name,
-                    Sphere {
-                        center: c,
-                        radius: radius.0 * sx,
-                        flip: *flip_normals,
-                    },
-                    material,
-                    emission,
-                );
+                let sphere = transformed_sphere(&xf, v3(center), radius.0, *flip_normals)
+                    .map_err(|m| ctx.err(&format!("{path}.transform"), m))?;
+                b.sphere(&name, sphere, material, emission);
                 None
             }
         };

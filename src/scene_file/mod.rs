@@ -1,9 +1,12 @@
-//! Scene files. `.json` is veach's own format (see docs/scene-format.md). Errors name the file, the JSON
-//! path of the offending value and, where the parser knows it, the line and column.
+//! Scene files. `.json` is veach's own format (see docs/scene-format.md), `.xml` a Mitsuba 3 scene (the
+//! subset in docs/mitsuba.md). Errors name the file, the place of the offending value (a JSON path, or an
+//! XML element such as `<shape type="obj">`) and, where the parser knows it, the line and column.
 
 mod json;
 mod locate;
+pub mod mitsuba;
 mod obj;
+mod shared;
 
 use crate::scene::Scene;
 use std::fmt;
@@ -13,7 +16,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneError {
     pub file: PathBuf,
-    /// JSON path of the value at fault, e.g. `shapes[3].material` (empty for the whole document).
+    /// JSON path of the value at fault, e.g. `shapes[3].material`, or the XML element, e.g.
+    /// `<shape type="obj">` (empty for the whole document).
     pub path: String,
     pub line: Option<usize>,
     pub column: Option<usize>,
@@ -43,22 +47,46 @@ pub type Warnings = Vec<String>;
 
 /// Loads a scene, choosing the format by extension.
 pub fn load(path: &Path) -> Result<(Scene, Warnings), SceneError> {
+    load_with(path, &[])
+}
+
+/// Loads a scene with `-D NAME=VALUE` parameters (`$NAME` substitution, Mitsuba XML only).
+pub fn load_with(
+    path: &Path,
+    defines: &[(String, String)],
+) -> Result<(Scene, Warnings), SceneError> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let fail = |message: String| SceneError {
+        file: path.to_path_buf(),
+        path: String::new(),
+        line: None,
+        column: None,
+        message,
+    };
     match ext.as_deref() {
+        Some("json") if !defines.is_empty() => Err(fail(
+            "-D NAME=VALUE sets parameters of Mitsuba XML scenes; this is a JSON scene".into(),
+        )),
         Some("json") => json::load(path),
-        _ => Err(SceneError {
-            file: path.to_path_buf(),
-            path: String::new(),
-            line: None,
-            column: None,
-            message: "unknown scene format: expected a .json file".into(),
-        }),
+        Some("xml") => mitsuba::load(path, defines),
+        _ => Err(fail(
+            "unknown scene format: expected a .json (veach) or .xml (Mitsuba 3) file".into(),
+        )),
     }
 }
 
 /// Parses a JSON scene from a string; `path` names it in errors and anchors relative file paths.
 pub fn load_json_str(text: &str, path: &Path) -> Result<(Scene, Warnings), SceneError> {
     json::load_str(text, path)
+}
+
+/// Parses a Mitsuba 3 XML scene from a string; `path` names it in errors and anchors relative file paths.
+pub fn load_xml_str(
+    text: &str,
+    path: &Path,
+    defines: &[(String, String)],
+) -> Result<(Scene, Warnings), SceneError> {
+    mitsuba::load_str(text, path, defines)
 }

@@ -125,7 +125,8 @@ pub fn sample(
         };
         for s in 0..=s_max {
             let k = s + t - 1;
-            if k < 1 || k > max_depth as usize {
+            // hide_emitters: no path of one segment (the camera sees an emitter directly)
+            if k < 1 || k > max_depth as usize || (k == 1 && settings.hide_emitters) {
                 continue;
             }
             let Some(conn) =
