@@ -60,6 +60,7 @@ fn spot() -> SpotLight {
         // 0.75 and 0.90625 lie on the chi-square sub-grid in cos θ, so cell integrals of the cone are exact
         cos_cutoff: 0.75,
         cos_falloff_start: 0.90625,
+        falloff: Default::default(),
     }
 }
 

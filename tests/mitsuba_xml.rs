@@ -457,16 +457,6 @@ fn emitters_match_their_json_counterparts() {
             r#"{"type": "point", "position": [1, 2, 3], "intensity": [1, 1, 1]}"#,
         ),
         (
-            // points along local +z: the lookat's target; cutoff 20° and beam ¾ of it by default
-            r#"<emitter type="spot"><transform name="to_world"><lookat origin="0, 3, 0" target="0, 0, 0"/></transform>
-               <spectrum name="intensity" value="7"/></emitter>"#,
-            r#"{"type": "spot", "position": [0, 3, 0], "look_at": [0, 0, 0], "intensity": [7, 7, 7], "cutoff_angle": 20, "beam_width": 15}"#,
-        ),
-        (
-            r#"<emitter type="spot"><float name="cutoff_angle" value="40"/><float name="beam_width" value="10"/></emitter>"#,
-            r#"{"type": "spot", "position": [0, 0, 0], "look_at": [0, 0, 1], "intensity": [1, 1, 1], "cutoff_angle": 40, "beam_width": 10}"#,
-        ),
-        (
             r#"<emitter type="directional"><vector name="direction" value="0, -1, -1"/><rgb name="irradiance" value="2"/></emitter>"#,
             r#"{"type": "directional", "direction": [0, -1, -1], "irradiance": [2, 2, 2]}"#,
         ),
@@ -494,6 +484,62 @@ fn emitters_match_their_json_counterparts() {
         "",
     );
     assert_same_scene(&a, &b, "area emitter on a sphere");
+}
+
+#[test]
+fn spot_lights_follow_mitsuba() {
+    // points along local +z (here the lookat's target); cutoff 20° and beam ¾ of it by default
+    let s = xml_scene(
+        r#"<emitter type="spot"><transform name="to_world"><lookat origin="0, 3, 0" target="0, 0, 0"/></transform>
+           <spectrum name="intensity" value="7"/></emitter>"#,
+    );
+    let Light::Spot(sp) = &s.lights[0] else {
+        panic!()
+    };
+    assert!(
+        close3(sp.position, Vec3::new(0.0, 3.0, 0.0), 1e-6) && close3(sp.frame.n, -Vec3::Y, 1e-6)
+    );
+    assert!((sp.cos_cutoff - 20f32.to_radians().cos()).abs() < 1e-6);
+    assert!((sp.cos_falloff_start - 15f32.to_radians().cos()).abs() < 1e-6);
+    assert_eq!(sp.intensity, Vec3::splat(7.0));
+    // Mitsuba's profile is linear in the angle: with beam 20° and cutoff 40°, 25° gives (40 − 25) / 20
+    // = 0.75 and 35° gives 0.25 (as Mitsuba 3.9 evaluates it)
+    let s = xml_scene(
+        r#"<emitter type="spot"><float name="cutoff_angle" value="40"/><float name="beam_width" value="20"/></emitter>"#,
+    );
+    let Light::Spot(sp) = &s.lights[0] else {
+        panic!()
+    };
+    let at = |deg: f32| {
+        sp.falloff(Vec3::new(
+            deg.to_radians().sin(),
+            0.0,
+            deg.to_radians().cos(),
+        ))
+    };
+    for (deg, f) in [
+        (0.0, 1.0),
+        (19.9, 1.0),
+        (25.0, 0.75),
+        (30.0, 0.5),
+        (35.0, 0.25),
+        (40.5, 0.0),
+    ] {
+        assert!((at(deg) - f).abs() < 1e-4, "{deg}°: {} vs {f}", at(deg));
+    }
+    // power: the closed form against a midpoint sum of 2π ∫ falloff(θ) sin θ dθ
+    let n = 200_000;
+    let mut sum = 0.0f64;
+    for i in 0..n {
+        let t = (i as f64 + 0.5) / n as f64 * 0.5 * std::f64::consts::PI;
+        sum += at(t.to_degrees() as f32) as f64 * t.sin() * 0.5 * std::f64::consts::PI / n as f64;
+    }
+    let expect = 2.0 * std::f64::consts::PI * sum;
+    assert!(
+        ((sp.power().x as f64) - expect).abs() < 1e-4 * expect,
+        "{} vs {expect}",
+        sp.power().x
+    );
 }
 
 #[test]
@@ -706,6 +752,7 @@ fn defaults_follow_mitsuba() {
     assert!((sp.cos_cutoff - 20f32.to_radians().cos()).abs() < 1e-6);
     assert!((sp.cos_falloff_start - 15f32.to_radians().cos()).abs() < 1e-6);
     assert!(close3(sp.frame.n, Vec3::Z, 1e-6));
+    assert_eq!(sp.falloff, veach::light::SpotFalloff::LinearAngle);
 }
 
 #[test]

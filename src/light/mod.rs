@@ -19,7 +19,7 @@ pub use infinite::{DirectionalLight, EnvironmentLight, SceneSphere};
 pub use point::PointLight;
 pub use select::LightSampler;
 pub use sphere::SphereLight;
-pub use spot::SpotLight;
+pub use spot::{SpotFalloff, SpotLight};
 pub use triangle::TriangleLight;
 
 use crate::math::Rgb;

@@ -4,7 +4,7 @@ use crate::sampling::warp;
 use glam::{Vec2, Vec3};
 
 /// A spot light: a point emitting `intensity` (W/sr) inside a cone around `frame.n`, full strength within
-/// `cos_falloff_start` and fading to zero at `cos_cutoff` with a smoothstep in cos θ (pbrt-v4 §12.1.2).
+/// `cos_falloff_start` and fading to zero at `cos_cutoff`, by [`SpotFalloff`].
 #[derive(Clone, Debug)]
 pub struct SpotLight {
     pub position: Vec3,
@@ -12,6 +12,18 @@ pub struct SpotLight {
     pub intensity: Rgb,
     pub cos_cutoff: f32,
     pub cos_falloff_start: f32,
+    pub falloff: SpotFalloff,
+}
+
+/// How a spot light fades between the edge of its core and its cutoff.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SpotFalloff {
+    /// A smoothstep in cos θ (pbrt-v4 §12.1.2); veach's JSON spot lights.
+    #[default]
+    SmoothstepCos,
+    /// Linear in the angle θ, from 1 at the core's edge to 0 at the cutoff (Mitsuba 3's `spot`,
+    /// `src/emitters/spot.cpp`).
+    LinearAngle,
 }
 
 impl SpotLight {
@@ -29,7 +41,14 @@ impl SpotLight {
             intensity,
             cos_cutoff: cutoff_deg.to_radians().cos(),
             cos_falloff_start: beam_deg.min(cutoff_deg).to_radians().cos(),
+            falloff: SpotFalloff::SmoothstepCos,
         }
+    }
+
+    /// The same cone with another falloff profile.
+    pub fn with_falloff(mut self, falloff: SpotFalloff) -> Self {
+        self.falloff = falloff;
+        self
     }
 
     /// The angular profile at direction `w` (world, leaving the light), in [0, 1].
@@ -42,8 +61,16 @@ impl SpotLight {
         if c >= self.cos_falloff_start {
             return 1.0;
         }
-        let t = (c - self.cos_cutoff) / (self.cos_falloff_start - self.cos_cutoff);
-        t * t * (3.0 - 2.0 * t)
+        match self.falloff {
+            SpotFalloff::SmoothstepCos => {
+                let t = (c - self.cos_cutoff) / (self.cos_falloff_start - self.cos_cutoff);
+                t * t * (3.0 - 2.0 * t)
+            }
+            SpotFalloff::LinearAngle => {
+                let (cut, start) = (self.cos_cutoff.acos(), self.cos_falloff_start.acos());
+                ((cut - c.min(1.0).acos()) / (cut - start)).clamp(0.0, 1.0)
+            }
+        }
     }
 
     /// Radiant intensity toward `w`.
@@ -97,12 +124,24 @@ impl SpotLight {
         }
     }
 
-    /// ∫ I(ω) dω = I · 2π ((1 − cos_start) + (cos_start − cos_cutoff) / 2).
+    /// ∫ I(ω) dω. Smoothstep in cos θ: I · 2π ((1 − cos_start) + (cos_start − cos_cutoff) / 2). Linear in θ
+    /// from the core's edge β to the cutoff c: I · 2π ((1 − cos β) + ∫_β^c (c − θ)/(c − β) sin θ dθ), the
+    /// integral being ((c − β) cos β + sin β − sin c) / (c − β) (by parts).
     pub fn power(&self) -> Rgb {
-        self.intensity
-            * (2.0
-                * std::f32::consts::PI
-                * ((1.0 - self.cos_falloff_start)
-                    + 0.5 * (self.cos_falloff_start - self.cos_cutoff)))
+        let band = match self.falloff {
+            SpotFalloff::SmoothstepCos => 0.5 * (self.cos_falloff_start - self.cos_cutoff),
+            SpotFalloff::LinearAngle => {
+                let (c, b) = (
+                    self.cos_cutoff.acos() as f64,
+                    self.cos_falloff_start.acos() as f64,
+                );
+                if c - b < 1e-9 {
+                    0.0
+                } else {
+                    (((c - b) * b.cos() + b.sin() - c.sin()) / (c - b)) as f32
+                }
+            }
+        };
+        self.intensity * (2.0 * std::f32::consts::PI * ((1.0 - self.cos_falloff_start) + band))
     }
 }

@@ -1,11 +1,12 @@
 //! Emitters that are not shapes (Mitsuba 3 plugin reference, "Emitters"), with Mitsuba's defaults:
 //! - `point`: `intensity` (1) at `position` or the origin of `to_world`;
-//! - `spot`: `intensity` (1) along local +z of `to_world`, `cutoff_angle` 20°, `beam_width` ¾ of it;
+//! - `spot`: `intensity` (1) along local +z of `to_world`, `cutoff_angle` 20°, `beam_width` ¾ of it,
+//!   fading linearly in angle between the two (Mitsuba's profile);
 //! - `directional`: `irradiance` (1), travelling along `direction` or local +z of `to_world`;
 //! - `constant`: `radiance` (1) from every direction;
 //! - `envmap`: a lat-long `filename` (EXR or PNG) times `scale` (1), rotated by `to_world`.
 use super::{transform, Loader, Obj, SILENT};
-use crate::light::SpotLight;
+use crate::light::{SpotFalloff, SpotLight};
 use crate::scene_file::SceneError;
 use crate::texture::Image;
 use glam::{DVec3, Mat3, Vec3};
@@ -49,14 +50,12 @@ pub fn emitter(l: &mut Loader, e: Obj) -> Result<(), SceneError> {
             if e.child_named("texture").is_some() {
                 return Err(e.err("a projected texture is not supported"));
             }
-            e.warn(
-                &mut l.warn,
-                "the falloff between beam_width and cutoff_angle is veach's smoothstep in cos θ, not \
-                 Mitsuba's linear ramp in θ",
-            );
             let p = m.transform_point3(DVec3::ZERO).as_vec3();
             let d = m.transform_vector3(DVec3::Z).as_vec3();
-            l.b.spot_light(SpotLight::new(p, d, i, cut as f32, beam as f32));
+            l.b.spot_light(
+                SpotLight::new(p, d, i, cut as f32, beam as f32)
+                    .with_falloff(SpotFalloff::LinearAngle),
+            );
         }
         "directional" => {
             let irr = non_negative(e, "irradiance")?;
