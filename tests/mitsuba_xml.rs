@@ -924,6 +924,33 @@ fn parameters_defaults_includes_and_references() {
         s.materials[s.shapes[0].material as usize].kind,
         MaterialKind::Conductor { .. }
     ));
+    // an included file whose root is one object (with its own version attribute) becomes that child
+    std::fs::write(
+        dir.path().join("glass.xml"),
+        r#"<bsdf version="3.0.0" type="dielectric"><float name="int_ior" value="1.7"/><float name="ext_ior" value="1"/></bsdf>"#,
+    )
+    .unwrap();
+    let one = dir.path().join("one.xml");
+    std::fs::write(
+        &one,
+        r#"<scene version="3.0.0"><sensor type="perspective"/>
+           <shape type="sphere"><include filename="glass.xml"/></shape></scene>"#,
+    )
+    .unwrap();
+    let (s, _) = veach::scene_file::load(&one).unwrap();
+    let MaterialKind::Dielectric { eta, .. } = s.materials[s.shapes[0].material as usize].kind
+    else {
+        panic!("the included BSDF")
+    };
+    assert!((eta - 1.7).abs() < 1e-6);
+    // -D is refused for JSON scenes
+    let e = veach::scene_file::load_with(
+        Path::new("scenes/cornell-box.json"),
+        &[("x".to_string(), "1".to_string())],
+    )
+    .err()
+    .unwrap();
+    assert!(e.message.contains("-D"), "{e}");
 }
 
 /// (scene body, line expected in the error, words the message must contain)
@@ -947,6 +974,8 @@ fn malformed_files_fail_with_line_and_reason() {
         ("<scene version=\"3.0.0\">\n<sensor type=\"perspective\"><spectrum name=\"x\" value=\"400:1, 700:2\"/></sensor></scene>", 2, &["constant spectrum"]),
         ("<scene version=\"3.0.0\">\n<sensor type=\"orthographic\"/></scene>", 2, &["orthographic"]),
         ("<scene version=\"3.0.0\">\n<sensor type=\"perspective\"/>\n<integrator type=\"photonmapper\"/></scene>", 3, &["photonmapper"]),
+        // a declared BSDF is checked even when no shape uses it
+        ("<scene version=\"3.0.0\">\n<sensor type=\"perspective\"/>\n<bsdf type=\"diffuse\" id=\"x\">\n<rgb name=\"reflectance\" value=\"2\"/></bsdf></scene>", 4, &["reflectance", "[0, 1]"]),
     ];
     for (body, line, words) in cases {
         let e = match xml(body) {
@@ -1000,7 +1029,8 @@ fn mitsuba_06_files_are_upgraded_like_mitsuba_3_does() {
     let (s, w) = xml(
         r#"<scene version="0.6.0"><sensor type="perspective"><float name="fov" value="40"/>
            <transform name="toWorld"><lookat origin="0, 0, 5" target="0, 0, 0" up="0, 1, 0"/></transform></sensor>
-           <shape type="sphere"><bsdf type="dielectric"><float name="intIOR" value="1.33"/><float name="extIOR" value="1"/></bsdf></shape></scene>"#,
+           <shape type="sphere"><bsdf type="dielectric"><float name="intIOR" value="1.33"/><float name="extIOR" value="1"/></bsdf></shape>
+           <shape type="sphere"><bsdf type="diffuse"><rgb name="diffuseReflectance" value="0.25"/></bsdf></shape></scene>"#,
     )
     .unwrap();
     assert!(
@@ -1013,6 +1043,13 @@ fn mitsuba_06_files_are_upgraded_like_mitsuba_3_does() {
         panic!()
     };
     assert!((eta - 1.33).abs() < 1e-6);
+    let MaterialKind::Diffuse {
+        albedo: Texture::Constant(c),
+    } = &s.materials[1].kind
+    else {
+        panic!()
+    };
+    assert_eq!(*c, Vec3::splat(0.25));
 }
 
 fn cornell(ext: &str, res: u32) -> Scene {
@@ -1127,4 +1164,45 @@ fn hide_emitters_drops_only_directly_seen_emitters() {
             &format!("{kind:?} vs path, hide_emitters"),
         );
     }
+}
+
+/// Where a bitmap lands: probed with Mitsuba 3.9 on a 1 × 2 image (top row red, bottom green), a ray
+/// down −z at (0.5, −0.5) hits the rectangle at Mitsuba uv (0.75, 0.25), the centre of the top row: red;
+/// an OBJ quad over [-1, 1]² with vt = ((x + 1) / 2, (y + 1) / 2) there reads green (Mitsuba flips OBJ's
+/// v), and red again with flip_tex_coords false.
+#[test]
+fn textures_land_where_mitsuba_puts_them() {
+    use veach::texture::Image;
+    let image = Image {
+        width: 1,
+        height: 2,
+        pixels: vec![Vec3::X, Vec3::Y],
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let obj = dir.path().join("quad.obj");
+    std::fs::write(
+        &obj,
+        "v -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3\nf 1/1 3/3 4/4\n",
+    )
+    .unwrap();
+    let hit = |shape: &str| {
+        let s = xml_scene(shape);
+        let ray = veach::math::Ray::new(Vec3::new(0.5, -0.5, 5.0), -Vec3::Z, f32::INFINITY);
+        let si = s.intersect(&ray).expect("a hit");
+        (si.uv, image.lookup(si.uv))
+    };
+    let (uv, c) = hit(r#"<shape type="rectangle"/>"#);
+    assert!((uv - Vec2::new(0.75, 0.75)).length() < 1e-5, "{uv}");
+    assert!(c.x > 0.99 && c.y < 0.01, "rectangle: {c}");
+    let (_, c) = hit(&format!(
+        r#"<shape type="obj"><string name="filename" value="{}"/></shape>"#,
+        obj.display()
+    ));
+    assert!(c.y > 0.99 && c.x < 0.01, "obj: {c}");
+    // without Mitsuba's flip the OBJ's v is read top-down
+    let (_, c) = hit(&format!(
+        r#"<shape type="obj"><string name="filename" value="{}"/><boolean name="flip_tex_coords" value="false"/></shape>"#,
+        obj.display()
+    ));
+    assert!(c.x > 0.99 && c.y < 0.01, "obj without flip: {c}");
 }

@@ -83,7 +83,7 @@ pub struct EstimatorArgs {
     #[arg(long)]
     pub rr_depth: Option<u32>,
     /// Set a Mitsuba XML scene parameter: `$NAME` in the file becomes VALUE (repeatable).
-    #[arg(short = 'D', value_name = "NAME=VALUE", value_parser = parse_define)]
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
     pub define: Vec<(String, String)>,
     /// Random seed [default: the scene's render.seed, else 0]. Same seed, same image, whatever --threads.
     #[arg(long)]

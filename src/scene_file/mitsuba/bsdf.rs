@@ -146,7 +146,13 @@ fn convert(l: &mut Loader, b: Obj, textured: &mut bool) -> Result<Material, Scen
             return Ok(m);
         }
         "diffuse" => {
-            let albedo = texture(l, b, "reflectance", Vec3::splat(0.5), textured)?;
+            // Mitsuba 0.x called it diffuseReflectance (upgraded by Mitsuba 3 as here)
+            let name = if b.doc.version.0 < 2 && b.has("diffuse_reflectance") {
+                "diffuse_reflectance"
+            } else {
+                "reflectance"
+            };
+            let albedo = texture(l, b, name, Vec3::splat(0.5), textured)?;
             one_sided(MaterialKind::Diffuse { albedo })
         }
         "dielectric" | "roughdielectric" | "thindielectric" => {

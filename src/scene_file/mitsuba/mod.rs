@@ -369,8 +369,11 @@ fn build(doc: &Document) -> Result<(Scene, Warnings), SceneError> {
             }
             "shape" => shape::shape(&mut l, t)?,
             "emitter" => emitter::emitter(&mut l, t)?,
-            // declarations used through <ref>; converted when a shape refers to them
-            "bsdf" | "texture" => {}
+            // declarations used through <ref>: converted (and so checked) even if no shape uses them
+            "bsdf" => {
+                bsdf::material(&mut l, t)?;
+            }
+            "texture" => {}
             "medium" | "phase" | "volume" => {
                 return Err(t.err(
                     "participating media are not supported: veach renders surfaces in vacuum",

@@ -159,6 +159,8 @@ struct Reader<'p> {
     /// Mitsuba 0.x / 1.x: property names are camelCase, converted as Mitsuba 3 does.
     legacy: bool,
     depth: usize,
+    /// The next element is the root of an included file (it may carry `version`).
+    included_root: bool,
     warnings: Vec<String>,
     _p: std::marker::PhantomData<&'p ()>,
 }
@@ -220,6 +222,7 @@ pub fn read_str(
         version: (3, 0, 0),
         legacy: false,
         depth: 0,
+        included_root: false,
         warnings: Vec::new(),
         _p: std::marker::PhantomData,
     };
@@ -410,6 +413,7 @@ impl Reader<'_> {
                     }
                 } else {
                     let before = self.objects[p].children.len();
+                    self.included_root = true;
                     self.element(&doc, root, p, file)?;
                     if let (Some(n), Some(ch)) = (name, self.objects[p].children.get_mut(before)) {
                         ch.name = Some(n);
@@ -644,7 +648,13 @@ impl Reader<'_> {
             if tag == "scene" {
                 return Err(self.err(loc, "<scene>", "a <scene> cannot be nested"));
             }
-            self.check_attrs(n, loc, &["type"], &["id", "name"])?;
+            // the root of an included file that is not a scene carries the version too
+            let optional: &[&str] = if std::mem::take(&mut self.included_root) {
+                &["id", "name", "version"]
+            } else {
+                &["id", "name"]
+            };
+            self.check_attrs(n, loc, &["type"], optional)?;
             let plugin = self.need(n, "type", loc)?;
             let id = self.attr(n, "id", loc)?;
             let name = match self.attr(n, "name", loc)? {
