@@ -543,27 +543,67 @@ fn spot_lights_follow_mitsuba() {
 }
 
 #[test]
-fn envmap_rotation_follows_to_world() {
-    // Mitsuba looks the map up at to_world⁻¹ · d: rotating the emitter by +90° about y shows, toward
-    // world +x, what the unrotated map shows toward local R⁻¹ x = +z.
-    let rotated = xml_scene(
-        r#"<emitter type="envmap"><string name="filename" value="textures/checker.png"/>
-           <transform name="to_world"><rotate y="1" angle="90"/></transform></emitter>"#,
-    );
-    let plain = xml_scene(
-        r#"<emitter type="envmap"><string name="filename" value="textures/checker.png"/></emitter>"#,
-    );
-    let env = |s: &Scene, d: Vec3| s.lights[s.environment.unwrap() as usize].radiance_from(d);
-    for (w, local) in [
-        (Vec3::X, Vec3::Z),
-        (Vec3::new(0.6, 0.0, 0.8), Vec3::new(-0.8, 0.0, 0.6)),
-        (
-            Vec3::new(0.3, 0.5, -0.2).normalize(),
-            Vec3::new(0.2, 0.5, 0.3).normalize(),
-        ),
+fn envmap_layout_and_rotation_follow_mitsuba() {
+    // an 8 × 4 map whose red channel is the column number + 1: Mitsuba 3.9 (scalar_rgb) returns, toward
+    // +x, 2.5 (u = 1/4: between columns 1 and 2), toward −x 6.5 (u = 3/4), and at the centre direction of
+    // texel (x, y), (sin θ sin φ, cos θ, −sin θ cos φ) with φ = 2π (x + ½) / 8 and θ = π (y + ½) / 4, x + 1
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("env.exr");
+    let pixels: Vec<Vec3> = (0..32)
+        .map(|i| Vec3::new((i % 8 + 1) as f32, (i / 8 + 1) as f32, 0.0))
+        .collect();
+    veach::film::output::write_exr(
+        &file,
+        8,
+        4,
+        &[veach::film::output::ExrLayer {
+            name: "",
+            pixels: &pixels,
+        }],
+        &[],
+    )
+    .unwrap();
+    let env = |rot: &str| {
+        let s = xml_scene(&format!(
+            r#"<emitter type="envmap"><string name="filename" value="{}"/><transform name="to_world">{rot}</transform></emitter>"#,
+            file.display()
+        ));
+        move |d: Vec3| {
+            s.lights[s.environment.unwrap() as usize]
+                .radiance_from(d.normalize())
+                .x
+        }
+    };
+    let texel = |x: f32, y: f32| {
+        let (phi, theta) = (2.0 * PI * (x + 0.5) / 8.0, PI * (y + 0.5) / 4.0);
+        Vec3::new(
+            theta.sin() * phi.sin(),
+            theta.cos(),
+            -theta.sin() * phi.cos(),
+        )
+    };
+    let plain = env("");
+    for (d, red) in [
+        (Vec3::X, 2.5),
+        (-Vec3::X, 6.5),
+        (texel(0.0, 0.0), 1.0),
+        (texel(3.0, 1.0), 4.0),
+        (texel(5.0, 2.0), 6.0),
     ] {
-        assert!(close3(env(&rotated, w), env(&plain, local), 1e-5), "{w}");
+        assert!((plain(d) - red).abs() < 1e-4, "{d}: {} vs {red}", plain(d));
     }
+    // rotated by +90° about y, the map's +x (2.5) is seen toward R x = −z and its −x (6.5) toward +z
+    let rotated = env(r#"<rotate y="1" angle="90"/>"#);
+    assert!(
+        (rotated(-Vec3::Z) - 2.5).abs() < 1e-4,
+        "{}",
+        rotated(-Vec3::Z)
+    );
+    assert!(
+        (rotated(Vec3::Z) - 6.5).abs() < 1e-4,
+        "{}",
+        rotated(Vec3::Z)
+    );
 }
 
 #[test]
@@ -1084,7 +1124,8 @@ fn cornell_box_renders_the_same_from_both_formats() {
     }
 }
 
-/// A lamp facing the camera over a diffuse floor it lights; `hide` sets hide_emitters.
+/// A black lamp facing the camera under a constant sky, over a diffuse floor they light; `hide` sets
+/// hide_emitters.
 fn lamp_scene(hide: bool, floor: bool) -> Scene {
     let floor = if floor {
         r#"<shape type="rectangle"><transform name="to_world"><scale value="3"/><rotate x="1" angle="-90"/><translate y="-1"/></transform></shape>"#
@@ -1093,7 +1134,9 @@ fn lamp_scene(hide: bool, floor: bool) -> Scene {
     };
     xml_scene(&format!(
         r#"<integrator type="path"><boolean name="hide_emitters" value="{hide}"/></integrator>
+           <emitter type="constant"><rgb name="radiance" value="0.5"/></emitter>
            <shape type="rectangle"><transform name="to_world"><scale value="0.5"/></transform>
+           <bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>
            <emitter type="area"><rgb name="radiance" value="4"/></emitter></shape>{floor}"#
     ))
 }
@@ -1112,7 +1155,7 @@ fn hide_settings(
 #[test]
 fn hide_emitters_drops_only_directly_seen_emitters() {
     assert!(lamp_scene(true, false).defaults.hide_emitters);
-    // only the lamp: every path has one segment; hidden, the image is black in every integrator
+    // only the lamp and the sky: every path has one segment; hidden, the image is black in every integrator
     for kind in [
         IntegratorKind::Path,
         IntegratorKind::Light,
@@ -1152,10 +1195,12 @@ fn hide_emitters_drops_only_directly_seen_emitters() {
     }
     assert!(hid.iter().any(|p| p.x > 0.0), "the lit floor stays");
     // BDPT and the light tracer agree with the path tracer on the hidden image
-    let images = |kind| common::block_images(&hidden, &hide_settings(&hidden, kind, 32, 5), 8);
-    let p = region_stats(&images(IntegratorKind::Path), |_| true);
-    for kind in [IntegratorKind::Bdpt, IntegratorKind::Light] {
-        let o = region_stats(&images(kind), |_| true);
+    // (the light tracer sees the sky's light on the floor through the lens only: it needs more samples)
+    let images =
+        |kind, spp| common::block_images(&hidden, &hide_settings(&hidden, kind, spp, 5), 8);
+    let p = region_stats(&images(IntegratorKind::Path, 32), |_| true);
+    for (kind, spp) in [(IntegratorKind::Bdpt, 32), (IntegratorKind::Light, 256)] {
+        let o = region_stats(&images(kind, spp), |_| true);
         assert_agree_resolved(
             &o,
             &p,
