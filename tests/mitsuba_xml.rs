@@ -1244,10 +1244,75 @@ fn textures_land_where_mitsuba_puts_them() {
         obj.display()
     ));
     assert!(c.y > 0.99 && c.x < 0.01, "obj: {c}");
+    // PLY: Mitsuba keeps the file's v (flip_tex_coords false), so the same quad reads red (the top row),
+    // as Mitsuba 3.9 does on it
+    let ply = dir.path().join("quad.ply");
+    std::fs::write(
+        &ply,
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+         property float u\nproperty float v\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n\
+         -1 -1 0 0 0\n1 -1 0 1 0\n1 1 0 1 1\n-1 1 0 0 1\n3 0 1 2\n3 0 2 3\n",
+    )
+    .unwrap();
+    let (_, c) = hit(&format!(
+        r#"<shape type="ply"><string name="filename" value="{}"/></shape>"#,
+        ply.display()
+    ));
+    assert!(c.x > 0.99 && c.y < 0.01, "ply: {c}");
+    let (_, c) = hit(&format!(
+        r#"<shape type="ply"><string name="filename" value="{}"/><boolean name="flip_tex_coords" value="true"/></shape>"#,
+        ply.display()
+    ));
+    assert!(c.y > 0.99 && c.x < 0.01, "ply with flip: {c}");
     // without Mitsuba's flip the OBJ's v is read top-down
     let (_, c) = hit(&format!(
         r#"<shape type="obj"><string name="filename" value="{}"/><boolean name="flip_tex_coords" value="false"/></shape>"#,
         obj.display()
     ));
     assert!(c.x > 0.99 && c.y < 0.01, "obj without flip: {c}");
+}
+
+#[test]
+fn ply_shapes_match_the_json_ply_shape() {
+    let dir = tempfile::tempdir().unwrap();
+    let ply = dir.path().join("tet.ply");
+    // a binary little-endian tetrahedron with normals
+    let mut data = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    let verts = [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    for v in verts {
+        let n = (Vec3::from(v) - Vec3::splat(0.25)).normalize();
+        for x in v.iter().chain(n.to_array().iter()) {
+            data.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    for f in [[0i32, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]] {
+        data.push(3);
+        for i in f {
+            data.extend_from_slice(&i.to_le_bytes());
+        }
+    }
+    std::fs::write(&ply, data).unwrap();
+    let m = r#""m": {"type": "diffuse", "albedo": [0.5, 0.5, 0.5], "two_sided": false}"#;
+    let a = xml_scene(&format!(
+        r#"<shape type="ply"><string name="filename" value="{}"/>
+           <transform name="to_world"><scale value="2"/><translate x="1"/></transform>
+           <emitter type="area"/></shape>"#,
+        ply.display()
+    ));
+    let b = json_scene(
+        m,
+        &format!(
+            r#"{{"type": "ply", "file": "{}", "material": "m", "emission": [1, 1, 1],
+                 "transform": [{{"scale": 2}}, {{"translate": [1, 0, 0]}}]}}"#,
+            ply.display()
+        ),
+        "",
+    );
+    assert_same_scene(&a, &b, "ply");
+    assert!(a.meshes[0].normals.is_some());
 }

@@ -6,6 +6,7 @@ mod json;
 mod locate;
 pub mod mitsuba;
 mod obj;
+pub mod ply;
 mod shared;
 
 use crate::scene::Scene;

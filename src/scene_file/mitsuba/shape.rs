@@ -12,7 +12,7 @@
 use super::{bsdf, Loader, Obj, SILENT};
 use crate::geometry::Mesh;
 use crate::light::AreaEmission;
-use crate::scene_file::{obj, shared::transformed_sphere, SceneError};
+use crate::scene_file::{obj, ply, shared::transformed_sphere, SceneError};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -100,7 +100,7 @@ pub fn shape(l: &mut Loader, s: Obj) -> Result<(), SceneError> {
             let loaded = if p == "obj" {
                 obj::load_obj(&full)
             } else {
-                load_ply(&full)
+                ply::load_ply(&full)
             };
             let mut m = loaded.map_err(|e| s.err_at(prop.loc, format!("{}: {e}", full.display())))?;
             if s.boolean("face_normals", false)? {
@@ -188,11 +188,6 @@ pub fn shape(l: &mut Loader, s: Obj) -> Result<(), SceneError> {
         }
     }
     Ok(())
-}
-
-#[allow(unused_variables)]
-fn load_ply(path: &std::path::Path) -> Result<Mesh, String> {
-    Err("PLY meshes are not available in this build yet".into())
 }
 
 /// The shape's `<emitter type="area">`, emitting `radiance` (default 1) on the side of its normal.
