@@ -69,6 +69,9 @@ pub struct IntegratorSettings {
     /// Testing and debugging only: make one estimator's contribution NaN in one sample, to check that bad
     /// samples are rejected, charged to the right estimator and replayable.
     pub inject_nan: Option<InjectedNan>,
+    /// Leave out paths of one segment: emitters (and the environment) seen directly by the camera, as
+    /// Mitsuba's `hide_emitters`. Reflections of emitters are kept.
+    pub hide_emitters: bool,
 }
 
 /// Where [`IntegratorSettings::inject_nan`] replaces a contribution by NaN.
@@ -88,6 +91,7 @@ impl Default for IntegratorSettings {
             mis: MisHeuristic::Balance,
             aux: AuxRequest::default(),
             inject_nan: None,
+            hide_emitters: false,
         }
     }
 }

@@ -21,7 +21,7 @@ pub use point::PointLight;
 pub use rectangle::{RectangleLight, SOLID_ANGLE_SAMPLING_MIN};
 pub use select::LightSampler;
 pub use sphere::SphereLight;
-pub use spot::SpotLight;
+pub use spot::{SpotFalloff, SpotLight};
 pub use triangle::TriangleLight;
 
 use crate::math::Rgb;
