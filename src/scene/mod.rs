@@ -19,8 +19,12 @@ pub struct Shape {
     pub geometry: ShapeGeometry,
     pub material: u32,
     pub emission: Option<AreaEmission>,
-    /// For emitters: the light index of the first primitive (triangle i of a mesh is light `first_light + i`).
+    /// For emitters: the light index of the first primitive. Triangle i of a mesh is light
+    /// `first_light + i / triangles_per_light`.
     pub first_light: u32,
+    /// 2 when the emitting mesh became rectangle lights, one per pair of triangles (2k, 2k + 1); else 1
+    /// (see [`SceneBuilder::build`]).
+    pub triangles_per_light: u32,
     pub name: String,
 }
 
@@ -37,6 +41,10 @@ pub struct RenderDefaults {
     pub spp: u32,
     pub max_depth: u32,
     pub seed: u64,
+    /// Russian roulette starts once a path has this many segments.
+    pub rr_depth: u32,
+    /// Drop paths of one segment (emitters and the environment seen directly; Mitsuba's `hide_emitters`).
+    pub hide_emitters: bool,
 }
 
 impl Default for RenderDefaults {
@@ -46,6 +54,8 @@ impl Default for RenderDefaults {
             spp: 64,
             max_depth: 16,
             seed: 0,
+            rr_depth: 5,
+            hide_emitters: false,
         }
     }
 }
@@ -166,7 +176,9 @@ impl Scene {
                     },
                     uv,
                     shape: shape_id,
-                    light: shape.emission.map(|_| shape.first_light + tri),
+                    light: shape
+                        .emission
+                        .map(|_| shape.first_light + tri / shape.triangles_per_light),
                     t: hit.t,
                 }
             }

@@ -2,10 +2,11 @@
 //! required fields, wrong types and non-finite numbers are errors naming the JSON path and line/column;
 //! references (material names, files) are checked after parsing, with the same precision.
 use super::locate::locate;
-use super::{obj, ply, SceneError, Warnings};
+use super::shared::{load_mesh_file, transformed_sphere, MeshFormat};
+use super::{SceneError, Warnings};
 use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
-use crate::geometry::{Mesh, Sphere};
+use crate::geometry::Mesh;
 use crate::light::{AreaEmission, SpotLight};
 use crate::material::{Material, MaterialKind, Roughness, Texture};
 use crate::math::Transform;
@@ -796,28 +797,13 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 file: rel, flat, ..
             } => {
                 let full: PathBuf = base.join(rel);
-                let loaded = match s {
-                    ShapeDef::Ply { .. } => ply::load_ply(&full).map(|mesh| obj::ObjMesh {
-                        mesh,
-                        warnings: Vec::new(),
-                    }),
-                    _ => obj::load_obj(&full).map_err(|e| {
-                        let place = e.line.map_or(String::new(), |l| format!(":{l}"));
-                        format!("{place}: {}", e.message)
-                    }),
-                }
-                .map_err(|msg| {
-                    // an OBJ error starts with its line (":12: …"), a PLY error names its place itself
-                    let sep = if msg.starts_with(':') { "" } else { ": " };
-                    ctx.err(
-                        &format!("{path}.file"),
-                        format!("{}{sep}{msg}", full.display()),
-                    )
-                })?;
-                for w in loaded.warnings {
-                    warnings.push(format!("{}: {w}", full.display()));
-                }
-                let mut m = loaded.mesh;
+                let format = match s {
+                    ShapeDef::Ply { .. } => MeshFormat::Ply,
+                    _ => MeshFormat::Obj,
+                };
+                let (mut m, mesh_warnings) = load_mesh_file(&full, format)
+                    .map_err(|msg| ctx.err(&format!("{path}.file"), msg))?;
+                warnings.extend(mesh_warnings);
                 if *flat {
                     m.normals = None;
                 }
@@ -861,21 +847,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     return Err(ctx.err(&format!("{path}.radius"), "radius must be positive"));
                 }
                 // a similarity transform maps a sphere to a sphere
-                let c = xf.point(v3(center));
-                let sx = xf.vector(Vec3::X).length();
-                let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
-                // all three image axes mutually perpendicular (no shear)
-                let (ex, ey, ez) = (xf.vector(Vec3::X), xf.vector(Vec3::Y), xf.vector(Vec3::Z));
-                let ortho = ex.dot(ey).abs() < 1e-4 * sx * sy
-                    && ex.dot(ez).abs() < 1e-4 * sx * sz
-                    && ey.dot(ez).abs() < 1e-4 * sy * sz;
-                if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
-                    return Err(ctx.err(
-                        &format!("{path}.transform"),
-                        "a sphere's transform must be a similarity (rotation, uniform scale, translation)",
-                    ));
-                }
-                let r = radius.0 * sx;
+                let sphere = transformed_sphere(&xf, v3(center), radius.0, *flip_normals)
+                    .map_err(|m| ctx.err(&format!("{path}.transform"), m))?;
+                let (c, r) = (sphere.center, sphere.radius);
                 if !within_extent(c.abs() + Vec3::splat(r)) {
                     let at = if com.transform.is_empty() {
                         path.clone()
@@ -890,16 +864,7 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                         ),
                     ));
                 }
-                b.sphere(
-                    &name,
-                    Sphere {
-                        center: c,
-                        radius: r,
-                        flip: *flip_normals,
-                    },
-                    material,
-                    emission,
-                );
+                b.sphere(&name, sphere, material, emission);
                 None
             }
         };
