@@ -259,7 +259,9 @@ fn hidden_area_light_over_a_plane_is_splatted_right() {
     let analytic = plane_image(&scene.camera, 8, |x| {
         rho as f64 / std::f64::consts::PI * polygon_irradiance(x, Vec3::Z, &poly, le as f64)
     });
-    light_path_analytic(&scene, &analytic, "hidden area light", [640, 16], 0x52);
+    // 960 light paths per pixel: 4 light-tracer standard errors in the dimmest cell must stay under 4 % of
+    // its value (at 640 it sat at the limit and crossed it when the rectangle light drew its points anew)
+    light_path_analytic(&scene, &analytic, "hidden area light", [960, 16], 0x52);
 }
 
 #[test]
