@@ -5,7 +5,7 @@
 mod json;
 mod locate;
 pub mod mitsuba;
-mod obj;
+pub mod obj;
 pub mod ply;
 mod shared;
 
