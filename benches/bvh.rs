@@ -11,6 +11,13 @@
 //!
 //! Run: `cargo bench --bench bvh` (filter with e.g. `cargo bench --bench bvh -- incoherent`); prefix
 //! `VEACH_BENCH_CLOCK=cpu` to measure process CPU time instead of wall time (see benches/common).
+//!
+//! Driver mode, without criterion, for callgrind and side-by-side timing of two builds:
+//! `VEACH_BVH_DRIVER=camera,incoherent,occlusion [VEACH_BVH_RAYS=N] [VEACH_BVH_REPEAT=R]
+//! target/release/deps/bvh-HASH` traces the first N rays of each named set R times on the calling thread
+//! (no rayon) and prints, per pass, the thread's CPU time as M rays per CPU-second and a checksum of the
+//! results (hit count and sum of distances, which two correct builds must agree on). Under callgrind,
+//! `--collect-atstart=no --toggle-collect='bvh::driver_*'` counts only the ray kernels.
 #[macro_use]
 mod common;
 
@@ -139,7 +146,91 @@ fn trace_any(accel: &Accel, rays: &[Ray]) -> usize {
         .sum()
 }
 
+/// Closest hits of `rays` on the calling thread: (hit count, sum of distances).
+#[inline(never)]
+fn driver_closest(accel: &Accel, rays: &[Ray]) -> (usize, f64) {
+    let mut n = 0usize;
+    let mut t = 0.0f64;
+    for r in rays {
+        if let Some(h) = accel.closest_hit(r) {
+            n += 1;
+            t += h.t as f64;
+        }
+    }
+    (n, t)
+}
+
+/// Blocked segments of `rays` on the calling thread.
+#[inline(never)]
+fn driver_any(accel: &Accel, rays: &[Ray]) -> usize {
+    rays.iter().filter(|r| accel.any_hit(r)).count()
+}
+
+/// CPU time of the calling thread.
+fn thread_cpu_time() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid, writable timespec and the clock id is a constant the platform defines.
+        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+    }
+    #[cfg(not(unix))]
+    {
+        panic!("the BVH driver needs a Unix system (clock_gettime)")
+    }
+}
+
+/// The driver mode described in the module documentation.
+fn driver(kinds: &str) {
+    let n: usize = std::env::var("VEACH_BVH_RAYS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(RAYS)
+        .min(RAYS);
+    let repeat: usize = std::env::var("VEACH_BVH_REPEAT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    let mesh = bumpy_sphere();
+    let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
+    let b = accel.bounds();
+    for kind in kinds.split(',') {
+        let rays = match kind {
+            "camera" => camera_rays(),
+            "incoherent" => incoherent_rays(b.min, b.max),
+            "occlusion" => shadow_rays(b.min, b.max),
+            _ => {
+                panic!("VEACH_BVH_DRIVER: unknown ray set {kind:?} (camera, incoherent, occlusion)")
+            }
+        };
+        let rays = &rays[..n];
+        for _ in 0..repeat {
+            let t0 = thread_cpu_time();
+            let check = if kind == "occlusion" {
+                format!("{} blocked", driver_any(&accel, black_box(rays)))
+            } else {
+                let (hits, t) = driver_closest(&accel, black_box(rays));
+                format!("{hits} hits, sum t {t:.6}")
+            };
+            let dt = thread_cpu_time() - t0;
+            println!(
+                "{kind}: {:.3} M rays/CPU-s ({n} rays; {check})",
+                n as f64 / dt * 1e-6
+            );
+        }
+    }
+}
+
 fn bench_bvh<M: Measurement>(c: &mut Criterion<M>) {
+    if let Ok(kinds) = std::env::var("VEACH_BVH_DRIVER") {
+        driver(&kinds);
+        std::process::exit(0);
+    }
     let mesh = bumpy_sphere();
     let t0 = Instant::now();
     let accel = Accel::new(std::slice::from_ref(&mesh), &[]);

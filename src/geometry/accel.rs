@@ -1,6 +1,8 @@
 //! All scene geometry in one acceleration structure: triangles in an obvhs compressed-wide BVH (CWBVH),
-//! analytic spheres in a BVH2 over their bounds. Primitive slots are reordered once into the BVH's
-//! `primitive_indices` order so the traversal closure indexes triangle data directly.
+//! walked by veach's own traversal ([`super::cwbvh`]), analytic spheres in an obvhs BVH2 over their bounds.
+//! Primitive slots are reordered once into the BVH's `primitive_indices` order so the traversal closure
+//! indexes triangle data directly.
+use super::cwbvh::{self, StackEntry, TraversalRay, Visit};
 use super::{intersect_triangle, Bounds3, Mesh, Sphere, TriangleData};
 use crate::math::Ray;
 use glam::{Vec3, Vec3A};
@@ -30,6 +32,8 @@ pub struct Accel {
     tris: Vec<TriangleData>,
     tri_ref: Vec<(u32, u32)>,
     bvh: Option<CwBvh>,
+    /// Depth of `bvh`, the traversal stack it needs.
+    bvh_depth: usize,
     spheres: Vec<Sphere>,
     sphere_ids: Vec<u32>,
     sphere_bvh: Option<Bvh2>,
@@ -38,23 +42,6 @@ pub struct Accel {
 
 /// Below this many spheres a linear loop beats a tree.
 const SPHERE_BVH_THRESHOLD: usize = 8;
-
-/// obvhs's compressed-wide-BVH node test clamps a ray's entry distance to an absolute 1e-4 (`EPSILON` in
-/// `cwbvh/node.rs`; `ray.tmin` is ignored), so it skips every node a ray leaves within 1e-4 of its origin and
-/// loses the hits there, whatever the scale of the scene. The triangle BVH is therefore built and traversed
-/// in coordinates scaled by 2²⁰, where that clamp is 1e-10 of scene units. Scaling by a power of two is
-/// exact, and the node tests are scale invariant, so traversal is otherwise unchanged: the callbacks
-/// intersect the unscaled triangles and convert t exactly, so every t matches `intersect_triangle` bit for bit.
-const CWBVH_SCALE: f32 = 1_048_576.0;
-
-/// The direction handed to the CWBVH traversal, with negative zeros made positive: obvhs picks each axis's
-/// near box plane by `d < 0` (false for −0) but inverts the component with `signum` (−1 for −0), so a ray
-/// with a −0 component, e.g. `-Vec3::Z`, found every box behind it and hit nothing. Adding +0 maps −0 to +0
-/// and leaves every other value unchanged.
-#[inline]
-fn cwbvh_dir(d: Vec3) -> Vec3 {
-    d + Vec3::ZERO
-}
 
 impl Accel {
     pub fn new(meshes: &[Mesh], spheres: &[Sphere]) -> Self {
@@ -75,9 +62,9 @@ impl Accel {
                 });
                 tri_ref.push((mi as u32, ti as u32));
                 bvh_tris.push(Triangle {
-                    v0: (a * CWBVH_SCALE).into(),
-                    v1: (b * CWBVH_SCALE).into(),
-                    v2: (c * CWBVH_SCALE).into(),
+                    v0: a.into(),
+                    v1: b.into(),
+                    v2: c.into(),
                 });
             }
         }
@@ -121,14 +108,27 @@ impl Accel {
         } else {
             (spheres.to_vec(), (0..spheres.len() as u32).collect(), None)
         };
+        let bvh_depth = bvh.as_ref().map_or(0, cwbvh::depth);
         Accel {
             tris,
             tri_ref,
             bvh,
+            bvh_depth,
             spheres: spheres_sorted,
             sphere_ids,
             sphere_bvh,
             bounds,
+        }
+    }
+
+    /// Runs `f` with a traversal stack deep enough for the triangle BVH: on the call stack unless the tree
+    /// is deeper than [`cwbvh::STACK_SIZE`].
+    #[inline(always)]
+    fn with_stack<R>(&self, f: impl FnOnce(&mut [StackEntry]) -> R) -> R {
+        if self.bvh_depth <= cwbvh::STACK_SIZE {
+            f(&mut [(0, 0); cwbvh::STACK_SIZE])
+        } else {
+            f(&mut vec![(0, 0); self.bvh_depth])
         }
     }
 
@@ -146,32 +146,38 @@ impl Accel {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(bvh) = &self.bvh {
-            let k = CWBVH_SCALE;
-            let bray = BvhRay::new((ray.o * k).into(), cwbvh_dir(ray.d).into(), 0.0, t_max * k);
-            let mut hit = RayHit::none();
+            let r = TraversalRay::new(ray.o, ray.d);
             let tris = &self.tris;
-            let mut bb = (0.0f32, 0.0f32);
-            let mut slot = u32::MAX;
-            bvh.ray_traverse(bray, &mut hit, |r, id| {
-                match intersect_triangle(&tris[id], ray.o, ray.d, r.tmax / k) {
-                    Some((t, b1, b2)) => {
-                        bb = (b1, b2);
-                        slot = id as u32;
-                        t * k
-                    }
-                    None => f32::INFINITY,
-                }
+            // The last hit accepted is the closest: the traversal passes the shortened t_max on.
+            let mut found = None;
+            self.with_stack(|stack| {
+                cwbvh::traverse(
+                    bvh,
+                    &r,
+                    t_max,
+                    stack,
+                    |slot, t_max| match intersect_triangle(
+                        &tris[slot as usize],
+                        ray.o,
+                        ray.d,
+                        t_max,
+                    ) {
+                        Some((t, b1, b2)) => {
+                            found = Some((slot, t, b1, b2));
+                            Visit::Continue(t)
+                        }
+                        None => Visit::Continue(t_max),
+                    },
+                )
             });
-            if slot != u32::MAX && hit.t / k < t_max {
-                // `bb` belongs to the last accepted hit, which is the closest: the closure only accepts t < tmax.
-                let (mesh, tri) = self.tri_ref[hit.primitive_id as usize];
-                debug_assert_eq!(hit.primitive_id, slot);
-                t_max = hit.t / k;
+            if let Some((slot, t, b1, b2)) = found {
+                let (mesh, tri) = self.tri_ref[slot as usize];
+                t_max = t;
                 best = Some(Hit {
-                    t: t_max,
+                    t,
                     prim: PrimitiveRef::Triangle { mesh, tri },
-                    b1: bb.0,
-                    b2: bb.1,
+                    b1,
+                    b2,
                 });
             }
         }
@@ -233,17 +239,24 @@ impl Accel {
             }
         }
         if let Some(bvh) = &self.bvh {
-            let k = CWBVH_SCALE;
-            let bray = BvhRay::new(
-                (ray.o * k).into(),
-                cwbvh_dir(ray.d).into(),
-                0.0,
-                ray.t_max * k,
-            );
+            let r = TraversalRay::new(ray.o, ray.d);
             let tris = &self.tris;
-            return !bvh.ray_traverse_miss(bray, |r, id| {
-                intersect_triangle(&tris[id], ray.o, ray.d, r.tmax / k)
-                    .map_or(f32::INFINITY, |h| h.0 * k)
+            return self.with_stack(|stack| {
+                cwbvh::traverse(
+                    bvh,
+                    &r,
+                    ray.t_max,
+                    stack,
+                    |slot, t_max| match intersect_triangle(
+                        &tris[slot as usize],
+                        ray.o,
+                        ray.d,
+                        t_max,
+                    ) {
+                        Some(_) => Visit::Stop,
+                        None => Visit::Continue(t_max),
+                    },
+                )
             });
         }
         false

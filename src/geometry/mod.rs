@@ -1,6 +1,7 @@
 //! Shapes, their intersection, the BVH over all of them, and the record of a ray hit.
 
 mod accel;
+mod cwbvh;
 mod interaction;
 mod mesh;
 mod sphere;

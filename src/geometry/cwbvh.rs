@@ -1,0 +1,263 @@
+//! Ray traversal of obvhs's compressed wide BVH (`CwBvh`), written here instead of using obvhs's
+//! `ray_traverse` / `ray_traverse_miss`: the node layout and the traversal order are those of Ylitie, Karras
+//! and Laine, "Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", HPG 2017 (§3.1
+//! node format, §4 Algorithm 1: a stack of node groups, children visited in the order of the ray's octant),
+//! as obvhs stores them (`obvhs::cwbvh::node::CwBvhNode`, 80 bytes, eight children with 8-bit quantized
+//! planes). What differs from obvhs's own loop:
+//!
+//! - the eight quantized planes of a plane set are widened to floats with three SSE2 instructions
+//!   (x86-64's baseline; a scalar loop elsewhere), where obvhs converts the bytes one by one;
+//! - the slab test clamps entry distances at 0 (the ray origin), not at obvhs's absolute 1e-4, so boxes a
+//!   ray leaves within 1e-4 of its origin are still entered, at any scene scale (obvhs needed the scene
+//!   scaled by 2²⁰ for that);
+//! - the near plane of each axis, the inverse direction and the child order all follow the sign bit of the
+//!   direction, so a −0 component behaves like a tiny negative one (obvhs mixed `d < 0` with `signum`);
+//! - the primitive test is a closure returning whether to stop (occlusion) or the new `t_max` (closest hit),
+//!   so the shadow query leaves the traversal at its first hit.
+use glam::Vec3;
+use obvhs::cwbvh::{node::CwBvhNode, CwBvh};
+
+/// Largest inverse direction component used by the slab tests: |1/d| is clamped here so that a zero
+/// component gives no NaN (0 · ∞) in `(plane − o) / d`; a component this small moves the ray by 1e-20 per
+/// unit of `t`, i.e. not at all at any distance a scene can have.
+const MAX_INV_DIR: f32 = 1e20;
+
+/// What a traversal needs of the ray, computed once per ray.
+#[derive(Clone, Copy)]
+pub struct TraversalRay {
+    o: Vec3,
+    inv_d: Vec3,
+    /// Per axis, whether the direction's sign bit is set (the near plane is then the child's max plane).
+    neg: [bool; 3],
+    /// Ylitie et al.'s `oct_inv4`: the inverted octant of the direction in each byte, which reorders child
+    /// slots so the highest set bit of a hit mask is the child nearest along the ray.
+    oct_inv4: u32,
+}
+
+impl TraversalRay {
+    #[inline]
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        let inv = |x: f32| {
+            let r = 1.0 / x;
+            if r.abs() <= MAX_INV_DIR {
+                r
+            } else {
+                MAX_INV_DIR.copysign(x)
+            }
+        };
+        let neg = [
+            d.x.is_sign_negative(),
+            d.y.is_sign_negative(),
+            d.z.is_sign_negative(),
+        ];
+        let oct_inv4 = (if neg[0] { 0 } else { 0x0404_0404 })
+            | (if neg[1] { 0 } else { 0x0202_0202 })
+            | (if neg[2] { 0 } else { 0x0101_0101 });
+        TraversalRay {
+            o,
+            inv_d: Vec3::new(inv(d.x), inv(d.y), inv(d.z)),
+            neg,
+            oct_inv4,
+        }
+    }
+}
+
+/// Per axis, the child planes the ray enters by (`near`) and leaves by (`far`): the min planes for a
+/// positive direction, the max planes for a negative one.
+#[inline(always)]
+fn near_far<'a>(neg: bool, lo: &'a [u8; 8], hi: &'a [u8; 8]) -> (&'a [u8; 8], &'a [u8; 8]) {
+    if neg {
+        (hi, lo)
+    } else {
+        (lo, hi)
+    }
+}
+
+/// Which of the eight children of `node` the ray segment (0, t_max) enters: bit i for child slot i.
+///
+/// The child planes are p + q · 2^e per axis (q the 8-bit quantized plane), so the ray meets plane q at
+/// t = q · (2^e / d) + (p − o) / d: one multiply-add per plane. Baseline SSE2 (every x86-64 CPU): the eight
+/// bytes of a plane set are widened to two vectors of four floats each.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn entered_children(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+    use std::arch::x86_64::*;
+    let e = node.compute_extent();
+    let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
+    let b = (Vec3::from(node.p) - r.o) * r.inv_d;
+    // SAFETY: the SSE2 intrinsics only need the CPU feature, and SSE2 is part of the x86-64 baseline (every
+    // x86-64 target enables it); no pointer is dereferenced.
+    unsafe {
+        let zero = _mm_setzero_si128();
+        // Two vectors of four floats from eight bytes.
+        let widen = |q: &[u8; 8]| {
+            let bytes = _mm_cvtsi64_si128(i64::from_le_bytes(*q));
+            let words = _mm_unpacklo_epi8(bytes, zero);
+            (
+                _mm_cvtepi32_ps(_mm_unpacklo_epi16(words, zero)),
+                _mm_cvtepi32_ps(_mm_unpackhi_epi16(words, zero)),
+            )
+        };
+        // The entry and exit distances of one axis for the two halves of the children.
+        let axis = |neg: bool, lo: &[u8; 8], hi: &[u8; 8], a: f32, b: f32| {
+            let (near, far) = near_far(neg, lo, hi);
+            let (n0, n1) = widen(near);
+            let (f0, f1) = widen(far);
+            let (va, vb) = (_mm_set1_ps(a), _mm_set1_ps(b));
+            let t = |q| _mm_add_ps(_mm_mul_ps(q, va), vb);
+            ((t(n0), t(n1)), (t(f0), t(f1)))
+        };
+        let (nx, fx) = axis(r.neg[0], &node.child_min_x, &node.child_max_x, a.x, b.x);
+        let (ny, fy) = axis(r.neg[1], &node.child_min_y, &node.child_max_y, a.y, b.y);
+        let (nz, fz) = axis(r.neg[2], &node.child_min_z, &node.child_max_z, a.z, b.z);
+        let (t0, t1) = (_mm_setzero_ps(), _mm_set1_ps(t_max));
+        let half = |nx, ny, nz, fx, fy, fz| {
+            let enter = _mm_max_ps(_mm_max_ps(nx, ny), _mm_max_ps(nz, t0));
+            let leave = _mm_min_ps(_mm_min_ps(fx, fy), _mm_min_ps(fz, t1));
+            _mm_movemask_ps(_mm_cmple_ps(enter, leave)) as u32
+        };
+        half(nx.0, ny.0, nz.0, fx.0, fy.0, fz.0) | half(nx.1, ny.1, nz.1, fx.1, fy.1, fz.1) << 4
+    }
+}
+
+/// Portable version of the SSE2 [`entered_children`] above: the same arithmetic, one child at a time.
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn entered_children(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+    let e = node.compute_extent();
+    let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
+    let b = (Vec3::from(node.p) - r.o) * r.inv_d;
+    let (nx, fx) = near_far(r.neg[0], &node.child_min_x, &node.child_max_x);
+    let (ny, fy) = near_far(r.neg[1], &node.child_min_y, &node.child_max_y);
+    let (nz, fz) = near_far(r.neg[2], &node.child_min_z, &node.child_max_z);
+    // `if a > b { a } else { b }` rather than f32::max: the same as `maxps`, no NaN handling.
+    let max = |a: f32, b: f32| if a > b { a } else { b };
+    let min = |a: f32, b: f32| if a < b { a } else { b };
+    let t = |q: u8, a: f32, b: f32| f32::from(q) * a + b;
+    let mut entered = 0u32;
+    for i in 0..8 {
+        let t0 = max(
+            max(t(nx[i], a.x, b.x), t(ny[i], a.y, b.y)),
+            max(t(nz[i], a.z, b.z), 0.0),
+        );
+        let t1 = min(
+            min(t(fx[i], a.x, b.x), t(fy[i], a.y, b.y)),
+            min(t(fz[i], a.z, b.z), t_max),
+        );
+        entered |= ((t0 <= t1) as u32) << i;
+    }
+    entered
+}
+
+/// Which children of `node` the ray segment (0, t_max) enters, as obvhs's hit mask: bits 24..32 for inner
+/// children (at their octant-ordered slot), the unary primitive counts of leaf children in bits 0..24
+/// (Ylitie et al. §3.1).
+#[inline(always)]
+fn intersect_node(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+    let mut entered = entered_children(node, r, t_max);
+    if entered == 0 {
+        return 0;
+    }
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(r.oct_inv4);
+    let mut hits = 0u32;
+    while entered != 0 {
+        let c = entered.trailing_zeros();
+        entered &= entered - 1;
+        let bits = ((child_bits8 >> (8 * c)) & 0xff) as u32;
+        let index = ((bit_index8 >> (8 * c)) & 0xff) as u32;
+        hits |= bits << index;
+    }
+    hits
+}
+
+/// What the primitive callback tells the traversal.
+pub enum Visit {
+    /// Keep going with this (possibly shortened) segment end.
+    Continue(f32),
+    /// Stop: the query is answered (an occluder was found).
+    Stop,
+}
+
+/// The depth of `bvh` (1 for a root alone), which bounds the traversal stack: an entry is pushed only when
+/// descending from a node, and only for that node's group.
+pub fn depth(bvh: &CwBvh) -> usize {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut todo = vec![(0u32, 1usize)];
+    while let Some((n, d)) = todo.pop() {
+        deepest = deepest.max(d);
+        let node = &bvh.nodes[n as usize];
+        for c in 0..8 {
+            if node.imask & (1 << c) != 0 {
+                todo.push((node.child_node_index(c), d + 1));
+            }
+        }
+    }
+    deepest
+}
+
+/// A traversal stack entry: a node group (index of the first child node, hit mask).
+pub type StackEntry = (u32, u32);
+
+/// Stack entries that fit every BVH no deeper than this without allocating; deeper trees (none seen in
+/// practice: a million triangles give about 10 levels) need a heap stack of [`depth`] entries.
+pub const STACK_SIZE: usize = 32;
+
+/// Walks `bvh` front to back along the ray (0, t_max), calling `prim(slot, t_max)` for every primitive slot
+/// (an index into `bvh.primitive_indices`) in an entered leaf. `stack` needs [`depth`]`(bvh)` entries.
+/// Returns true if a callback stopped the walk.
+#[inline(always)]
+pub fn traverse(
+    bvh: &CwBvh,
+    r: &TraversalRay,
+    mut t_max: f32,
+    stack: &mut [StackEntry],
+    mut prim: impl FnMut(u32, f32) -> Visit,
+) -> bool {
+    if bvh.nodes.is_empty() {
+        return false;
+    }
+    let mut depth = 0usize;
+    // The current node group, starting with the root alone as an inner child at the highest slot, and the
+    // current primitive group: (first slot, unary mask of the slots to test).
+    let mut group: StackEntry = (0, 0x8000_0000);
+    let mut prims = (0u32, 0u32);
+    loop {
+        while prims.1 != 0 {
+            let bit = 31 - prims.1.leading_zeros();
+            prims.1 &= !(1u32 << bit);
+            match prim(prims.0 + bit, t_max) {
+                Visit::Continue(t) => t_max = t,
+                Visit::Stop => return true,
+            }
+        }
+        if group.1 & 0xff00_0000 != 0 {
+            let hits = group.1;
+            let bit = 31 - hits.leading_zeros();
+            group.1 &= !(1u32 << bit);
+            if group.1 & 0xff00_0000 != 0 {
+                stack[depth] = group;
+                depth += 1;
+            }
+            // Children are stored in slot order; the hit bit is the slot permuted by the octant, and the
+            // node's inner children are counted below the slot (the low byte of the mask is its imask).
+            let slot = (bit - 24) ^ (r.oct_inv4 & 0xff);
+            let child = group.0 + (hits & !(u32::MAX << slot)).count_ones();
+            let node = &bvh.nodes[child as usize];
+            let h = intersect_node(node, r, t_max);
+            group = (node.child_base_idx, (h & 0xff00_0000) | node.imask as u32);
+            prims = (node.primitive_base_idx, h & 0x00ff_ffff);
+        } else {
+            group = (0, 0);
+        }
+        if prims.1 == 0 && group.1 & 0xff00_0000 == 0 {
+            if depth == 0 {
+                return false;
+            }
+            depth -= 1;
+            group = stack[depth];
+        }
+    }
+}
