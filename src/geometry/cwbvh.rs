@@ -22,6 +22,18 @@ use obvhs::cwbvh::{node::CwBvhNode, CwBvh};
 /// unit of `t`, i.e. not at all at any distance a scene can have.
 const MAX_INV_DIR: f32 = 1e20;
 
+/// Set bits of every byte: `u8::count_ones` compiles to a dozen bit operations on baseline x86-64, which
+/// has no `popcnt` instruction; the traversal counts a node's inner children below a slot once per node.
+static POPCOUNT8: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = (i as u8).count_ones() as u8;
+        i += 1;
+    }
+    t
+};
+
 /// What a traversal needs of the ray, computed once per ray.
 #[derive(Clone, Copy)]
 pub struct TraversalRay {
@@ -244,7 +256,8 @@ pub fn traverse(
             // Children are stored in slot order; the hit bit is the slot permuted by the octant, and the
             // node's inner children are counted below the slot (the low byte of the mask is its imask).
             let slot = (bit - 24) ^ (r.oct_inv4 & 0xff);
-            let child = group.0 + (hits & !(u32::MAX << slot)).count_ones();
+            let below = (hits & !(u32::MAX << slot)) as u8;
+            let child = group.0 + u32::from(POPCOUNT8[below as usize]);
             let node = &bvh.nodes[child as usize];
             let h = intersect_node(node, r, t_max);
             group = (node.child_base_idx, (h & 0xff00_0000) | node.imask as u32);

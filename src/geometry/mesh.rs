@@ -30,7 +30,8 @@ pub fn intersect_triangle(
 ) -> Option<(f32, f32, f32)> {
     let p = d.cross(tri.e2);
     let det = tri.e1.dot(p);
-    if det == 0.0 || !det.is_finite() {
+    // det == 0 or not finite (NaN fails both comparisons): two float compares rather than bit tests.
+    if !(det.abs() > 0.0 && det.abs() < f32::INFINITY) {
         return None;
     }
     let inv = 1.0 / det;
