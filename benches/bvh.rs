@@ -16,7 +16,8 @@
 //! `VEACH_BVH_DRIVER=camera,incoherent,occlusion [VEACH_BVH_RAYS=N] [VEACH_BVH_REPEAT=R]
 //! target/release/deps/bvh-HASH` traces the first N rays of each named set R times on the calling thread
 //! (no rayon) and prints, per pass, the thread's CPU time as M rays per CPU-second and a checksum of the
-//! results (hit count and sum of distances, which two correct builds must agree on). Under callgrind,
+//! results (hit count and sum of distances, which two correct builds must agree on). The set `offset`
+//! times only `offset_ray_origin` on the occlusion rays' origins, the shadow-ray set-up outside the BVH. Under callgrind,
 //! `--collect-atstart=no --toggle-collect='bvh::driver_*'` counts only the ray kernels.
 #[macro_use]
 mod common;
@@ -29,7 +30,7 @@ use std::hint::black_box;
 use std::time::Instant;
 use veach::camera::Camera;
 use veach::geometry::{Accel, Mesh};
-use veach::math::Ray;
+use veach::math::{offset_ray_origin, Ray};
 use veach::sampling::warp::square_to_uniform_sphere;
 use veach::sampling::Sampler;
 
@@ -166,6 +167,18 @@ fn driver_any(accel: &Accel, rays: &[Ray]) -> usize {
     rays.iter().filter(|r| accel.any_hit(r)).count()
 }
 
+/// Shadow-ray origins: `offset_ray_origin` of every ray's origin along its direction (as a surface normal),
+/// summed so nothing is optimized away.
+#[inline(never)]
+fn driver_offset(rays: &[Ray]) -> f64 {
+    rays.iter()
+        .map(|r| {
+            let p = offset_ray_origin(r.o, r.d);
+            (p.x + p.y + p.z) as f64
+        })
+        .sum()
+}
+
 /// CPU time of the calling thread.
 fn thread_cpu_time() -> f64 {
     #[cfg(unix)]
@@ -203,15 +216,17 @@ fn driver(kinds: &str) {
         let rays = match kind {
             "camera" => camera_rays(),
             "incoherent" => incoherent_rays(b.min, b.max),
-            "occlusion" => shadow_rays(b.min, b.max),
-            _ => {
-                panic!("VEACH_BVH_DRIVER: unknown ray set {kind:?} (camera, incoherent, occlusion)")
-            }
+            "occlusion" | "offset" => shadow_rays(b.min, b.max),
+            _ => panic!(
+                "VEACH_BVH_DRIVER: unknown ray set {kind:?} (camera, incoherent, occlusion, offset)"
+            ),
         };
         let rays = &rays[..n];
         for _ in 0..repeat {
             let t0 = thread_cpu_time();
-            let check = if kind == "occlusion" {
+            let check = if kind == "offset" {
+                format!("sum {:.6}", driver_offset(black_box(rays)))
+            } else if kind == "occlusion" {
                 format!("{} blocked", driver_any(&accel, black_box(rays)))
             } else {
                 let (hits, t) = driver_closest(&accel, black_box(rays));

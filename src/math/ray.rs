@@ -31,17 +31,16 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     const INT_SCALE: f32 = 256.0;
     #[inline]
     fn one(p: f32, n: f32) -> f32 {
-        if p.abs() < ORIGIN {
-            return p + FLOAT_SCALE * n;
-        }
+        // Moving the bits of p by `of` toward +∞ for p ≥ 0 is adding `of`; for p < 0 it is subtracting.
+        // Both candidates are computed and one is selected, which compiles without branches.
         let of = (INT_SCALE * n) as i32;
         let bits = p.to_bits() as i32;
-        let moved = if (p < 0.0) ^ (of < 0) {
-            bits - of.abs()
+        let moved = f32::from_bits(bits.wrapping_add(if p < 0.0 { -of } else { of }) as u32);
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
         } else {
-            bits + of.abs()
-        };
-        f32::from_bits(moved as u32)
+            moved
+        }
     }
     Vec3::new(one(p.x, n.x), one(p.y, n.y), one(p.z, n.z))
 }
