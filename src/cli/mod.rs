@@ -79,14 +79,17 @@ pub struct EstimatorArgs {
     /// Largest number of path segments: 1 = emitters only, 2 = direct lighting, … [default: scene, else 16].
     #[arg(long)]
     pub max_depth: Option<u32>,
-    /// Russian roulette starts after this many segments.
-    #[arg(long, default_value_t = 5)]
-    pub rr_depth: u32,
+    /// Russian roulette starts after this many segments [default: the scene's, else 5].
+    #[arg(long)]
+    pub rr_depth: Option<u32>,
+    /// Set a Mitsuba XML scene parameter: `$NAME` in the file becomes VALUE (repeatable).
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE", value_parser = parse_define)]
+    pub define: Vec<(String, String)>,
     /// Random seed [default: the scene's render.seed, else 0]. Same seed, same image, whatever --threads.
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads [default: all cores].
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = parse_threads)]
     pub threads: usize,
     /// Override the image resolution, e.g. 640x480 (the vertical field of view is kept).
     #[arg(long, value_parser = parse_resolution)]
@@ -115,21 +118,50 @@ impl EstimatorArgs {
             None => MisHeuristic::Balance,
         };
         let max_depth = self.max_depth.unwrap_or(scene.defaults.max_depth);
-        if max_depth == 0 || max_depth > 1024 {
-            bail!("--max-depth must be between 1 and 1024 segments, got {max_depth}");
+        let limit = crate::integrators::MAX_DEPTH_LIMIT;
+        if max_depth == 0 || max_depth > limit {
+            bail!("--max-depth must be between 1 and {limit} segments, got {max_depth}");
         }
         Ok(IntegratorSettings {
             kind,
             max_depth,
-            rr_depth: self.rr_depth,
+            rr_depth: self.rr_depth.unwrap_or(scene.defaults.rr_depth),
             mis,
             aux,
+            inject_nan: None,
+            hide_emitters: scene.defaults.hide_emitters,
         })
     }
 
     pub fn seed(&self, scene: &Scene) -> u64 {
         self.seed.unwrap_or(scene.defaults.seed)
     }
+}
+
+/// The most worker threads accepted.
+pub const MAX_THREADS: usize = 1024;
+
+fn parse_threads(s: &str) -> std::result::Result<usize, String> {
+    match s.trim().parse::<u64>() {
+        Ok(n) if n <= MAX_THREADS as u64 => Ok(n as usize),
+        Ok(n) => Err(format!(
+            "{n} threads is too many: at most {MAX_THREADS} (0 = one per core)"
+        )),
+        Err(_) => Err(format!("expected a number of threads, got '{s}'")),
+    }
+}
+
+/// `NAME=VALUE` of `-D`.
+pub fn parse_define(s: &str) -> std::result::Result<(String, String), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    if k.is_empty() || !k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+        return Err(format!(
+            "'{k}' is not a parameter name (letters, digits, _)"
+        ));
+    }
+    Ok((k.to_string(), v.to_string()))
 }
 
 pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
@@ -156,7 +188,14 @@ pub fn main() -> i32 {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { 2 } else { 0 };
+            // a flag value out of range is a refused request like any other (1); a command line that does
+            // not parse (unknown or missing flags) is a usage error (2)
+            use clap::error::ErrorKind;
+            return match e.kind() {
+                _ if !e.use_stderr() => 0,
+                ErrorKind::ValueValidation | ErrorKind::InvalidValue => 1,
+                _ => 2,
+            };
         }
     };
     let result = match cli.command {
@@ -176,8 +215,13 @@ pub fn main() -> i32 {
 }
 
 /// Loads a scene file, printing its warnings; applies a resolution override.
-pub fn load_scene(path: &Path, resolution: Option<(u32, u32)>) -> Result<Scene> {
-    let (mut scene, warnings) = crate::scene_file::load(path).map_err(|e| anyhow!("{e}"))?;
+pub fn load_scene(
+    path: &Path,
+    resolution: Option<(u32, u32)>,
+    defines: &[(String, String)],
+) -> Result<Scene> {
+    let (mut scene, warnings) =
+        crate::scene_file::load_with(path, defines).map_err(|e| anyhow!("{e}"))?;
     for w in warnings {
         eprintln!("warning: {w}");
     }
@@ -188,8 +232,12 @@ pub fn load_scene(path: &Path, resolution: Option<(u32, u32)>) -> Result<Scene> 
 }
 
 /// Hash of a scene file's bytes, naming the scene in reference files.
-pub fn scene_hash(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+/// The `-D` parameters (Mitsuba XML) are part of the scene: they are hashed after the bytes, when given.
+pub fn scene_hash(path: &Path, defines: &[(String, String)]) -> Result<String> {
+    let mut bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    for (k, v) in defines {
+        bytes.extend_from_slice(format!("\0-D {k}={v}").as_bytes());
+    }
     Ok(crate::reference::hash_bytes(&bytes))
 }
 

@@ -6,6 +6,7 @@ use super::bdpt::{connect, subpath};
 use super::{IntegratorSettings, ThreadState};
 use crate::sampling::Sampler;
 use crate::scene::Scene;
+use crate::stats::Estimator;
 
 /// Traces one light path and splats its camera connections.
 pub fn sample(
@@ -25,14 +26,16 @@ pub fn sample(
     );
     ts.light_paths += 1;
     let record = ts.aux.enabled();
-    for s in 1..=buf.light.len() {
+    // s = 1 (t = 1) is the path of one segment, the emitter seen directly: left out by hide_emitters
+    let s_min = if settings.hide_emitters { 2 } else { 1 };
+    for s in s_min..=buf.light.len() {
         if let Some(conn) =
             connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays)
         {
             let r = conn
                 .raster
                 .expect("t = 1 connections carry a raster position");
-            if ts.splat(r, conn.c) && record {
+            if ts.splat(Estimator::Strategy { s: s as u32, t: 1 }, r, conn.c) && record {
                 let i = ts.pixel_index(r);
                 ts.aux.record_strategy(s as u32, 1, i, conn.c, 1.0);
             }

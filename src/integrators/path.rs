@@ -6,6 +6,7 @@ use crate::bsdf::TransportMode;
 use crate::math::{Ray, Rgb};
 use crate::sampling::{MisHeuristic, Sampler};
 use crate::scene::Scene;
+use crate::stats::Estimator;
 use glam::{Vec2, Vec3};
 
 /// One camera sample of pixel (px, py).
@@ -47,7 +48,8 @@ pub fn li(
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
             // escaped: the environment's radiance, MIS-weighted against next-event estimation
-            if let Some(env) = scene.environment {
+            let hidden = segments == 1 && settings.hide_emitters;
+            if let (Some(env), false) = (scene.environment, hidden) {
                 let le = scene.lights[env as usize].radiance_from(ray.d);
                 if le != Rgb::ZERO {
                     let w = if prev_delta {
@@ -57,10 +59,11 @@ pub fn li(
                             direct::pdf_light(scene, env, prev_p, prev_p + ray.d, Vec3::ZERO);
                         mis.weight2(prev_pdf, p_light)
                     };
-                    let c = beta * le * w;
-                    l += c;
-                    if record {
-                        ts.aux.record_depth(segments, pixel, c);
+                    if let Some(c) = ts.admit(Estimator::PathEnvironment, beta * le * w) {
+                        l += c;
+                        if record {
+                            ts.aux.record_depth(segments, pixel, c);
+                        }
                     }
                 }
             }
@@ -73,7 +76,8 @@ pub fn li(
                 scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
             )
         });
-        if let Some(light) = si.light {
+        let hidden = segments == 1 && settings.hide_emitters;
+        if let (Some(light), false) = (si.light, hidden) {
             let le = scene.lights[light as usize].le(si.ng, wo);
             if le != Rgb::ZERO {
                 let w = if prev_delta {
@@ -83,10 +87,12 @@ pub fn li(
                     mis.weight2(prev_pdf, p_light)
                 };
                 let c = beta * le * w;
-                l += c;
                 ts.trace(|| format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
-                if record {
-                    ts.aux.record_depth(segments, pixel, c);
+                if let Some(c) = ts.admit(Estimator::PathEmission, c) {
+                    l += c;
+                    if record {
+                        ts.aux.record_depth(segments, pixel, c);
+                    }
                 }
             }
         }
@@ -109,15 +115,17 @@ pub fn li(
                             mis.weight2(p_light, p_bsdf)
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
-                        l += c;
                         ts.trace(|| {
                             format!(
                                 "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
                                 ds.light, ds.ls.p, p_light, ds.pmf, f
                             )
                         });
-                        if record {
-                            ts.aux.record_depth(segments + 1, pixel, c);
+                        if let Some(c) = ts.admit(Estimator::PathNextEvent, c) {
+                            l += c;
+                            if record {
+                                ts.aux.record_depth(segments + 1, pixel, c);
+                            }
                         }
                     }
                 }

@@ -2,10 +2,11 @@
 //! required fields, wrong types and non-finite numbers are errors naming the JSON path and line/column;
 //! references (material names, files) are checked after parsing, with the same precision.
 use super::locate::locate;
-use super::{obj, ply, SceneError, Warnings};
+use super::shared::{load_mesh_file, transformed_sphere, MeshFormat};
+use super::{SceneError, Warnings};
 use crate::bsdf::{fresnel, ConductorFresnel, Ggx};
 use crate::camera::Camera;
-use crate::geometry::{Mesh, Sphere};
+use crate::geometry::Mesh;
 use crate::light::{AreaEmission, SpotLight};
 use crate::material::{Material, MaterialKind, Roughness, Texture};
 use crate::math::Transform;
@@ -27,7 +28,7 @@ impl<'de> Deserialize<'de> for Num {
         let y = x as f32;
         if !x.is_finite() || !y.is_finite() {
             return Err(serde::de::Error::custom(format!(
-                "number {x} is not finite in single precision"
+                "number {x:e} is not finite in single precision (the largest is about 3.4e38)"
             )));
         }
         Ok(Num(y))
@@ -46,12 +47,81 @@ struct File {
     camera: CameraDef,
     #[serde(default)]
     render: Option<RenderDef>,
+    // shapes, materials and lights are objects tagged by "type": read as JSON values first and decoded one by
+    // one by [`decode_tagged`], so that an error inside one names its field (serde's internally tagged enums
+    // buffer the object and lose the path below it)
     #[serde(default)]
-    materials: BTreeMap<String, MaterialDef>,
+    materials: BTreeMap<String, serde_json::Value>,
     #[serde(default)]
-    shapes: Vec<ShapeDef>,
+    shapes: Vec<serde_json::Value>,
     #[serde(default)]
-    lights: Vec<LightDef>,
+    lights: Vec<serde_json::Value>,
+}
+
+/// Decodes a `{"type": "NAME", …fields}` object as variant NAME of the externally tagged enum `T`, with
+/// errors at the JSON path of the field at fault (below `path`), located in the text.
+fn decode_tagged<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+    ctx: &Ctx,
+    path: &str,
+) -> Result<T, SceneError> {
+    let serde_json::Value::Object(fields) = value else {
+        return Err(ctx.err(
+            path,
+            format!(
+                "expected an object with a \"type\", got {}",
+                json_kind(value)
+            ),
+        ));
+    };
+    let kind = match fields.get("type") {
+        Some(serde_json::Value::String(k)) => k.clone(),
+        Some(other) => {
+            return Err(ctx.err(
+                &format!("{path}.type"),
+                format!("expected a string, got {}", json_kind(other)),
+            ))
+        }
+        None => return Err(ctx.err(path, "missing field `type`")),
+    };
+    let mut rest = fields.clone();
+    rest.remove("type");
+    let mut outer = serde_json::Map::new();
+    outer.insert(kind, serde_json::Value::Object(rest));
+    serde_path_to_error::deserialize(serde_json::Value::Object(outer)).map_err(|e| {
+        // the first segment is the variant name: `type` when the variant is unknown, else the object itself
+        let inner = e.path().to_string();
+        let msg = e.into_inner().to_string();
+        let below = inner.split_once('.').map(|(_, r)| r);
+        let full = match below {
+            _ if msg.starts_with("unknown variant") => format!("{path}.type"),
+            Some(r) if !r.is_empty() && r != "?" => format!("{path}.{r}"),
+            _ => path.to_string(),
+        };
+        // a path that names a field the object lacks (or `?`) is located at its nearest existing parent
+        let mut at = full.clone();
+        while locate(ctx.text, &at).is_none() && at.len() > path.len() {
+            match at.rfind(['.', '[']) {
+                Some(i) if i >= path.len() => at.truncate(i),
+                _ => break,
+            }
+        }
+        let mut err = ctx.err(&at, msg);
+        err.path = full.trim_end_matches(".?").to_string();
+        err
+    })
+}
+
+/// "a number", "an array", … for messages.
+fn json_kind(v: &serde_json::Value) -> &'static str {
+    match v {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
 }
 
 #[derive(Deserialize)]
@@ -101,7 +171,7 @@ struct RenderDef {
 }
 
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum MaterialDef {
     Diffuse {
         albedo: ColorOrTexture,
@@ -161,11 +231,29 @@ enum MaterialDef {
 }
 
 /// An RGB triple, or an image texture looked up by the surface's (u, v).
-#[derive(Deserialize)]
-#[serde(untagged)]
 enum ColorOrTexture {
     Color(V3),
     Texture(TextureDef),
+}
+
+// chosen by the JSON type (an array or an object), so that an error inside either names the problem, where
+// serde's untagged enums only say that no variant matched
+impl<'de> Deserialize<'de> for ColorOrTexture {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let r = match &v {
+            serde_json::Value::Array(_) => V3::deserialize(v).map(ColorOrTexture::Color),
+            serde_json::Value::Object(_) => TextureDef::deserialize(v).map(ColorOrTexture::Texture),
+            other => {
+                return Err(D::Error::custom(format!(
+                    "expected an RGB triple [r, g, b] or a texture {{\"texture\": FILE}}, got {}",
+                    json_kind(other)
+                )))
+            }
+        };
+        r.map_err(D::Error::custom)
+    }
 }
 
 #[derive(Deserialize)]
@@ -200,7 +288,7 @@ struct Common {
 }
 
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum ShapeDef {
     Obj {
         file: String,
@@ -343,15 +431,32 @@ enum TransformOp {
     Matrix([Num; 16]),
 }
 
-#[derive(Deserialize, Clone)]
-#[serde(untagged)]
+#[derive(Clone)]
 enum ScaleArg {
     Uniform(Num),
     Axes(V3),
 }
 
+impl<'de> Deserialize<'de> for ScaleArg {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let r = match &v {
+            serde_json::Value::Number(_) => Num::deserialize(v).map(ScaleArg::Uniform),
+            serde_json::Value::Array(_) => V3::deserialize(v).map(ScaleArg::Axes),
+            other => {
+                return Err(D::Error::custom(format!(
+                    "expected a number or three numbers [x, y, z], got {}",
+                    json_kind(other)
+                )))
+            }
+        };
+        r.map_err(D::Error::custom)
+    }
+}
+
 #[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
 enum LightDef {
     Point {
         position: V3,
@@ -420,7 +525,11 @@ pub fn load(path: &Path) -> Result<(Scene, Warnings), SceneError> {
         path: String::new(),
         line: None,
         column: None,
-        message: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        message: {
+            let at = e.utf8_error().valid_up_to();
+            let line = e.as_bytes()[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            format!("not a JSON scene: bytes that are not UTF-8 text at line {line} (byte {at})")
+        },
     })?;
     load_str(&text, path)
 }
@@ -452,15 +561,36 @@ fn transform_of(ops: &[TransformOp], ctx: &Ctx, path: &str) -> Result<Transform,
         m = step * m;
     }
     Transform::new(m).ok_or_else(|| {
-        ctx.err(
-            path,
-            "the transform is singular (zero scale?) or not finite",
-        )
+        let det = m.determinant();
+        let msg = if !m.is_finite() || !det.is_finite() {
+            format!(
+                "the transform scales by too much: its determinant ({det:e}) overflows single precision"
+            )
+        } else {
+            format!("the transform is singular: it flattens space (determinant {det:e}; a zero scale?)")
+        };
+        ctx.err(path, msg)
     })
 }
 
 pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError> {
     let ctx = Ctx { file, text };
+    let whole = |message: &str| SceneError {
+        file: file.to_path_buf(),
+        path: String::new(),
+        line: None,
+        column: None,
+        message: message.to_string(),
+    };
+    match text.trim_start().chars().next() {
+        None => return Err(whole("the scene file is empty")),
+        Some('{') => {}
+        Some(_) => {
+            return Err(whole(
+                "not a JSON scene: expected an object, {\"camera\": …, \"shapes\": […], …}",
+            ))
+        }
+    }
     let de = &mut serde_json::Deserializer::from_str(text);
     let parsed: Result<File, _> = serde_path_to_error::deserialize(de);
     let f = match parsed {
@@ -475,17 +605,34 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             let inner = e.into_inner();
             let msg = inner.to_string();
             // serde_json appends " at line L column C"; keep the message clean and put the place in front
-            let msg = match msg.rfind(" at line ") {
+            let mut msg = match msg.rfind(" at line ") {
                 Some(i) => msg[..i].to_string(),
                 None => msg,
             };
-            let path = if p == "." { String::new() } else { p };
+            if inner.is_syntax() && inner.line() > 0 {
+                // JSON has no NaN or infinity literals: say so when one is where a value was expected
+                let line = text.lines().nth(inner.line() - 1).unwrap_or("");
+                let rest = line.get(inner.column().saturating_sub(1)..).unwrap_or("");
+                let rest = rest.trim_start_matches(['-', '+']);
+                if ["NaN", "nan", "Infinity", "inf"]
+                    .iter()
+                    .any(|w| rest.starts_with(w))
+                {
+                    msg.push_str(" (JSON has no NaN or Infinity: write a finite number)");
+                }
+            }
+            let mut path = if p == "." { String::new() } else { p };
+            // a path into deeply nested garbage: its start says where
+            if path.len() > 80 {
+                let cut = path[40..].find(['.', '[']).map_or(path.len(), |i| i + 40);
+                path.truncate(cut);
+                path.push('…');
+            }
             let mut line = Some(inner.line()).filter(|&l| l > 0);
             let mut column = Some(inner.column()).filter(|_| inner.line() > 0);
-            // serde reports a data error where its reader stopped: for a value inside a shape, light or
-            // material (internally tagged enums, read whole before their variant is decoded) that is past
-            // the end of the object, often on the next line. The text is valid JSON here, so the value the
-            // path names can be found exactly.
+            // serde reports a data error where its reader stopped, which can be past the value (e.g. at
+            // the end of an array with a bad element). The text is valid JSON here, so the value the path
+            // names can be found exactly.
             if inner.is_data() {
                 if let Some((l, c)) = locate(text, &path) {
                     (line, column) = (Some(l), Some(c));
@@ -539,6 +686,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             format!("{w}x{h} is outside 1x1 … 32768x32768"),
         ));
     }
+    for (field, v) in [("position", &c.position), ("look_at", &c.look_at)] {
+        if !within_extent(v3(v)) {
+            return Err(ctx.err(
+                &format!("camera.{field}"),
+                format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(v))),
+            ));
+        }
+    }
     let cam = Camera::new(
         v3(&c.position),
         v3(&c.look_at),
@@ -571,8 +726,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             d.spp = s;
         }
         if let Some(m) = r.max_depth {
-            if m == 0 {
-                return Err(ctx.err("render.max_depth", "must be at least 1 (segments)"));
+            if m == 0 || m > crate::integrators::MAX_DEPTH_LIMIT {
+                return Err(ctx.err(
+                    "render.max_depth",
+                    format!(
+                        "{m} is outside 1 … {} (path segments)",
+                        crate::integrators::MAX_DEPTH_LIMIT
+                    ),
+                ));
             }
             d.max_depth = m;
         }
@@ -585,13 +746,16 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
     // materials
     for (name, m) in &f.materials {
         let path = format!("materials.{name}");
-        let mat = material(name, m, &ctx, &path, &base)?;
+        let m: MaterialDef = decode_tagged(m, &ctx, &path)?;
+        let mat = material(name, &m, &ctx, &path, &base)?;
         b.material(mat);
     }
 
     // shapes
     for (i, s) in f.shapes.iter().enumerate() {
         let path = format!("shapes[{i}]");
+        let s: ShapeDef = decode_tagged(s, &ctx, &path)?;
+        let s = &s;
         let com = s.common();
         let material = b.material_id(&com.material).ok_or_else(|| {
             ctx.err(
@@ -606,6 +770,15 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     return Err(
                         ctx.err(&format!("{path}.emission"), "emission must not be negative")
                     );
+                }
+                if e.max_element() > MAX_RADIOMETRIC {
+                    return Err(ctx.err(&format!("{path}.emission"), too_bright(e)));
+                }
+                if e == Vec3::ZERO {
+                    warnings.push(format!(
+                        "{}: {path}.emission: zero emission: the shape is not a light",
+                        file.display()
+                    ));
                 }
                 Some(AreaEmission {
                     radiance: e,
@@ -624,16 +797,13 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 file: rel, flat, ..
             } => {
                 let full: PathBuf = base.join(rel);
-                let load = match s {
-                    ShapeDef::Ply { .. } => ply::load_ply,
-                    _ => obj::load_obj,
+                let format = match s {
+                    ShapeDef::Ply { .. } => MeshFormat::Ply,
+                    _ => MeshFormat::Obj,
                 };
-                let mut m = load(&full).map_err(|msg| {
-                    ctx.err(
-                        &format!("{path}.file"),
-                        format!("{}: {msg}", full.display()),
-                    )
-                })?;
+                let (mut m, mesh_warnings) = load_mesh_file(&full, format)
+                    .map_err(|msg| ctx.err(&format!("{path}.file"), msg))?;
+                warnings.extend(mesh_warnings);
                 if *flat {
                     m.normals = None;
                 }
@@ -677,30 +847,24 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     return Err(ctx.err(&format!("{path}.radius"), "radius must be positive"));
                 }
                 // a similarity transform maps a sphere to a sphere
-                let c = xf.point(v3(center));
-                let sx = xf.vector(Vec3::X).length();
-                let (sy, sz) = (xf.vector(Vec3::Y).length(), xf.vector(Vec3::Z).length());
-                // all three image axes mutually perpendicular (no shear)
-                let (ex, ey, ez) = (xf.vector(Vec3::X), xf.vector(Vec3::Y), xf.vector(Vec3::Z));
-                let ortho = ex.dot(ey).abs() < 1e-4 * sx * sy
-                    && ex.dot(ez).abs() < 1e-4 * sx * sz
-                    && ey.dot(ez).abs() < 1e-4 * sy * sz;
-                if (sx - sy).abs() > 1e-4 * sx || (sx - sz).abs() > 1e-4 * sx || !ortho {
+                let sphere = transformed_sphere(&xf, v3(center), radius.0, *flip_normals)
+                    .map_err(|m| ctx.err(&format!("{path}.transform"), m))?;
+                let (c, r) = (sphere.center, sphere.radius);
+                if !within_extent(c.abs() + Vec3::splat(r)) {
+                    let at = if com.transform.is_empty() {
+                        path.clone()
+                    } else {
+                        format!("{path}.transform")
+                    };
                     return Err(ctx.err(
-                        &format!("{path}.transform"),
-                        "a sphere's transform must be a similarity (rotation, uniform scale, translation)",
+                        &at,
+                        format!(
+                            "a sphere of radius {r:e} at {} {OUTSIDE_EXTENT}",
+                            fmt_point(c)
+                        ),
                     ));
                 }
-                b.sphere(
-                    &name,
-                    Sphere {
-                        center: c,
-                        radius: radius.0 * sx,
-                        flip: *flip_normals,
-                    },
-                    material,
-                    emission,
-                );
+                b.sphere(&name, sphere, material, emission);
                 None
             }
         };
@@ -709,10 +873,27 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             if m.indices.is_empty() {
                 return Err(ctx.err(&path, "the mesh has no triangles"));
             }
+            let at = if com.transform.is_empty() {
+                path.clone()
+            } else {
+                format!("{path}.transform")
+            };
+            if let Some(p) = m.positions.iter().find(|p| !within_extent(**p)) {
+                return Err(ctx.err(
+                    &at,
+                    format!("a vertex at {} {OUTSIDE_EXTENT}", fmt_point(*p)),
+                ));
+            }
+            let total = m.indices.len();
             let dropped = b.mesh(&name, m, material, emission);
-            if dropped > 0 {
+            if dropped == total {
                 warnings.push(format!(
-                    "{}: {path}: dropped {dropped} degenerate triangle(s)",
+                    "{}: {path}: all {dropped} triangle(s) are degenerate (zero area) and were dropped: the shape is empty",
+                    file.display()
+                ));
+            } else if dropped > 0 {
+                warnings.push(format!(
+                    "{}: {path}: dropped {dropped} degenerate triangle(s) (zero area) of {total}",
                     file.display()
                 ));
             }
@@ -721,14 +902,25 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
 
     for (i, l) in f.lights.iter().enumerate() {
         let path = format!("lights[{i}]");
-        let non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
+        let l: LightDef = decode_tagged(l, &ctx, &path)?;
+        let l = &l;
+        let mut zero: Vec<String> = Vec::new();
+        let mut non_negative = |v: &V3, field: &str| -> Result<Vec3, SceneError> {
             let v = v3(v);
             if v.min_element() < 0.0 {
                 Err(ctx.err(
                     &format!("{path}.{field}"),
                     format!("{field} must not be negative"),
                 ))
+            } else if v.max_element() > MAX_RADIOMETRIC {
+                Err(ctx.err(&format!("{path}.{field}"), too_bright(v)))
             } else {
+                if v == Vec3::ZERO {
+                    zero.push(format!(
+                        "{}: {path}.{field}: zero {field}: the light emits nothing",
+                        file.display()
+                    ));
+                }
                 Ok(v)
             }
         };
@@ -738,6 +930,12 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 intensity,
             } => {
                 let it = non_negative(intensity, "intensity")?;
+                if !within_extent(v3(position)) {
+                    return Err(ctx.err(
+                        &format!("{path}.position"),
+                        format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(position))),
+                    ));
+                }
                 b.point_light(v3(position), it);
             }
             LightDef::Spot {
@@ -748,6 +946,14 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 beam_width,
             } => {
                 let it = non_negative(intensity, "intensity")?;
+                for (field, v) in [("position", position), ("look_at", look_at)] {
+                    if !within_extent(v3(v)) {
+                        return Err(ctx.err(
+                            &format!("{path}.{field}"),
+                            format!("{} {OUTSIDE_EXTENT}", fmt_point(v3(v))),
+                        ));
+                    }
+                }
                 let dir = v3(look_at) - v3(position);
                 if dir.length_squared() == 0.0 {
                     return Err(ctx.err(&format!("{path}.look_at"), "look_at equals position"));
@@ -793,6 +999,9 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                 if scale.min_element() < 0.0 {
                     return Err(ctx.err(&format!("{path}.scale"), "scale must not be negative"));
                 }
+                if scale.max_element() > MAX_RADIOMETRIC {
+                    return Err(ctx.err(&format!("{path}.scale"), too_bright(scale)));
+                }
                 let rot = glam::Mat3::from_rotation_y(-rotate_y.map_or(0.0, |r| r.0).to_radians());
                 match (radiance, map_file) {
                     (Some(r), None) => {
@@ -809,14 +1018,25 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                                 format!("{}: negative radiance", full.display()),
                             ));
                         }
+                        if let Some(p) = img
+                            .pixels
+                            .iter()
+                            .find(|p| (**p * scale).max_element() > MAX_RADIOMETRIC)
+                        {
+                            return Err(ctx.err(
+                                &format!("{path}.file"),
+                                format!("{}: {}", full.display(), too_bright(*p * scale)),
+                            ));
+                        }
                         b.environment(Some(Arc::new(img)), scale, rot);
                     }
                     _ => return Err(ctx.err(&path, "an environment needs either radiance or file")),
                 }
             }
         }
+        warnings.extend(zero);
     }
-    let scene = b.build().map_err(|m| ctx.err("", m))?;
+    let mut scene = b.build().map_err(|m| ctx.err("", m))?;
     for w in &scene.warnings {
         warnings.push(format!("{}: {w}", file.display()));
     }
@@ -826,7 +1046,64 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
             file.display()
         ));
     }
+    use crate::integrators::probe;
+    if let Some(name) = probe::camera_inside(&scene) {
+        warnings.push(format!(
+            "{}: camera.position: the camera is inside {name} (every probe ray from it hits that shape's inner side)",
+            file.display()
+        ));
+    }
+    if !scene.light_sampler.is_empty() {
+        // a probe render at a tiny resolution of the same view
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let pw = probe::PROBE_WIDTH.min(w);
+        let ph = ((h as u64 * pw as u64 / w as u64) as u32).clamp(1, probe::PROBE_WIDTH);
+        if let Ok(small) = scene.camera.with_resolution(pw, ph) {
+            let full = std::mem::replace(&mut scene.camera, small);
+            let reaches = probe::light_reaches_camera(&scene, scene.defaults.max_depth.min(16));
+            scene.camera = full;
+            if !reaches {
+                warnings.push(format!(
+                    "{}: no light reached the camera in a probe of {} bidirectional paths: every light may be hidden behind geometry or facing away (the image may be black)",
+                    file.display(),
+                    pw as u64 * ph as u64 * probe::PROBE_SPP as u64
+                ));
+            }
+        }
+    }
     Ok((scene, warnings))
+}
+
+/// The largest emitted radiance, intensity or irradiance (any unit) accepted: with the largest scene extent
+/// ([`crate::geometry::MAX_COORDINATE`]) a light's power, e.g. π L A for an area light, stays far below the
+/// single-precision limit (3.4e38), so light selection by power never sees an infinity.
+const MAX_RADIOMETRIC: f32 = 1e15;
+
+fn too_bright(v: Vec3) -> String {
+    format!(
+        "{} is too bright: components must not exceed 1e15 (a light's power would overflow single precision)",
+        fmt_point(v)
+    )
+}
+
+/// The end of a message about a point too far out.
+const OUTSIDE_EXTENT: &str = "lies outside the supported extent: coordinates must lie within ±1e9 \
+     (single-precision intersection arithmetic would overflow)";
+
+/// A point for messages: plain numbers, or exponents for large ones (`[-1e30, 0, -1]`).
+fn fmt_point(p: Vec3) -> String {
+    let f = |x: f32| {
+        if x.abs() >= 1e6 {
+            format!("{x:e}")
+        } else {
+            format!("{x}")
+        }
+    };
+    format!("[{}, {}, {}]", f(p.x), f(p.y), f(p.z))
+}
+
+fn within_extent(p: Vec3) -> bool {
+    p.abs().max_element() <= crate::geometry::MAX_COORDINATE
 }
 
 fn unit_color(c: &Option<V3>, default: Vec3, ctx: &Ctx, path: &str) -> Result<Vec3, SceneError> {

@@ -20,6 +20,7 @@ use super::{IntegratorSettings, ThreadState};
 use crate::math::Rgb;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
+use crate::stats::Estimator;
 use glam::Vec2;
 use vertex::Vertex;
 
@@ -164,7 +165,8 @@ pub fn sample(
         };
         for s in 0..=s_max {
             let k = s + t - 1;
-            if k < 1 || k > max_depth as usize {
+            // hide_emitters: no path of one segment (the camera sees an emitter directly)
+            if k < 1 || k > max_depth as usize || (k == 1 && settings.hide_emitters) {
                 continue;
             }
             let Some(conn) =
@@ -183,14 +185,21 @@ pub fn sample(
                     conn.c
                 )
             });
+            let estimator = Estimator::Strategy {
+                s: s as u32,
+                t: t as u32,
+            };
             match conn.raster {
                 Some(r) => {
-                    if ts.splat(r, c) && record {
+                    if ts.splat(estimator, r, c) && record {
                         let i = ts.pixel_index(r);
                         ts.aux.record_strategy(s as u32, t as u32, i, conn.c, w);
                     }
                 }
                 None => {
+                    let Some(c) = ts.admit(estimator, c) else {
+                        continue;
+                    };
                     l += c;
                     if record {
                         ts.aux.record_strategy(s as u32, t as u32, pixel, conn.c, w);
