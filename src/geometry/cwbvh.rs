@@ -96,7 +96,7 @@ fn entered_children(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
     use std::arch::x86_64::*;
     let e = node.compute_extent();
     let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
-    let b = (Vec3::from(node.p) - r.o) * r.inv_d;
+    let b = (node.p - r.o) * r.inv_d;
     // SAFETY: the SSE2 intrinsics only need the CPU feature, and SSE2 is part of the x86-64 baseline (every
     // x86-64 target enables it); no pointer is dereferenced.
     unsafe {
@@ -138,7 +138,7 @@ fn entered_children(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
 fn entered_children(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
     let e = node.compute_extent();
     let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
-    let b = (Vec3::from(node.p) - r.o) * r.inv_d;
+    let b = (node.p - r.o) * r.inv_d;
     let (nx, fx) = near_far(r.neg[0], &node.child_min_x, &node.child_max_x);
     let (ny, fy) = near_far(r.neg[1], &node.child_min_y, &node.child_max_y);
     let (nz, fz) = near_far(r.neg[2], &node.child_min_z, &node.child_max_z);
