@@ -14,7 +14,7 @@
 //! harness's cells line up with the map's texels and its cell integrals stay exact (see [`LatLong`]).
 mod common;
 
-use common::chi2::{significance, ChiSquare};
+use common::chi2::ChiSquare;
 use common::MeanStderr;
 use glam::{Mat3, Vec2, Vec3};
 use std::f64::consts::PI;
@@ -150,14 +150,7 @@ fn assert_rgb_close(a: Rgb, b: Rgb, tol: f32, what: &str) {
 }
 
 fn check_chi2(r: &common::chi2::ChiResult, what: &str) {
-    let alpha = significance(CHI2_TESTS);
-    assert!(
-        r.p_value > alpha,
-        "{what}: chi-square rejects the sampler (p = {:.3e} < {alpha:.3e}, χ² = {:.1}, dof = {})",
-        r.p_value,
-        r.statistic,
-        r.dof
-    );
+    r.assert_passes(what, CHI2_TESTS);
     assert!(
         (r.pdf_integral - r.success_fraction).abs() < 2e-3,
         "{what}: the pdf integrates to {} over the harness grid but {} of the samples succeeded",

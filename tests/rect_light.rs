@@ -14,7 +14,7 @@
 mod common;
 
 use common::blocks::{block_stats, grid_cell, region_mean};
-use common::chi2::{integrate_rect, significance, ChiResult, ChiSquare, Draw, Quadrature};
+use common::chi2::{integrate_rect, ChiResult, ChiSquare, Draw, Quadrature};
 use common::{assert_agree_resolved, scenes, settings, MeanStderr};
 use glam::{DVec3, Vec3};
 use std::f64::consts::PI;
@@ -162,21 +162,12 @@ fn hit(l: &RectangleLight, p: Vec3, w: Vec3) -> Option<(f64, f64, f64)> {
 }
 
 fn check(name: &str, r: ChiResult) {
-    let alpha = significance(CHI2_TESTS);
     assert!(
         r.success_fraction > 0.99,
         "{name}: only {:.3} of the samples succeeded",
         r.success_fraction
     );
-    assert!(
-        r.p_value >= alpha,
-        "{name}: chi-square rejects the sampler: statistic {:.1} on {} dof, p = {:.3e} < {alpha:.3e} \
-         (pdf integral {:.6})",
-        r.statistic,
-        r.dof,
-        r.p_value,
-        r.pdf_integral
-    );
+    r.assert_passes(name, CHI2_TESTS);
 }
 
 fn monte_carlo(n: usize, key: u64, mut f: impl FnMut(&mut Sampler) -> f64) -> MeanStderr {

@@ -9,7 +9,7 @@
 //! (e) the thin-lens camera: `sample_wi` follows the density of lens points, importance integrates to 1.
 mod common;
 
-use common::chi2::{significance, ChiResult, ChiSquare};
+use common::chi2::{ChiResult, ChiSquare};
 use common::MeanStderr;
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
@@ -29,22 +29,12 @@ const CHI2_TESTS: usize = 41;
 const EXACT_QUADRATURE_TOL: f64 = 1e-6;
 
 fn check(name: &str, r: ChiResult) {
-    let alpha = significance(CHI2_TESTS);
     assert!(
         r.success_fraction > 0.5,
         "{name}: only {:.3} of the samples succeeded: the test would say little",
         r.success_fraction
     );
-    assert!(
-        r.p_value >= alpha,
-        "{name}: chi-square rejects the sampler: statistic {:.1} on {} dof, p = {:.3e} < {alpha:.3e} \
-         (pdf integral {:.6}, successful samples {:.6})",
-        r.statistic,
-        r.dof,
-        r.p_value,
-        r.pdf_integral,
-        r.success_fraction
-    );
+    r.assert_passes(name, CHI2_TESTS);
 }
 
 fn dir(z: f64, phi: f64) -> Vec3 {

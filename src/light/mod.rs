@@ -197,6 +197,15 @@ impl Light {
     }
 }
 
+/// Solid-angle density, seen from `p_ref`, of choosing the point `p` (normal `n`) uniformly by area on an
+/// emitter of area `area`: (1/A) d² / |cos θ| (Veach 1997, eq. 8.10).
+#[inline]
+pub fn area_pdf_li(area: f32, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
+    let d = p - p_ref;
+    let dist2 = d.length_squared();
+    crate::sampling::area_to_solid_angle(1.0 / area, (d / dist2.sqrt()).dot(n).abs(), dist2)
+}
+
 /// Diffuse emission of an area light: constant radiance on the side of the normal (or both sides).
 #[derive(Clone, Copy, Debug)]
 pub struct AreaEmission {
@@ -244,6 +253,64 @@ impl AreaEmission {
         } else {
             0.0
         }
+    }
+
+    /// The next-event sample of the point `p` (normal `n`) of a planar emitter seen from `p_ref`, whose
+    /// solid-angle density the light's technique gives as `pdf(wi, dist²)`; None where the point coincides
+    /// with `p_ref` or the density is unusable. Shared by triangle and rectangle lights.
+    #[inline]
+    pub fn li_sample(
+        &self,
+        p_ref: Vec3,
+        p: Vec3,
+        n: Vec3,
+        pdf: impl FnOnce(Vec3, f32) -> f32,
+    ) -> Option<LiSample> {
+        let d = p - p_ref;
+        let dist2 = d.length_squared();
+        if dist2 == 0.0 {
+            return None;
+        }
+        let dist = dist2.sqrt();
+        let wi = d / dist;
+        let pdf = pdf(wi, dist2);
+        if pdf <= 0.0 || !pdf.is_finite() {
+            return None;
+        }
+        Some(LiSample {
+            p,
+            n,
+            wi,
+            dist,
+            li: self.le(n, -wi),
+            pdf,
+            delta: false,
+        })
+    }
+
+    /// An emitted ray from `p` (normal `n`), a point drawn uniformly on a planar emitter of area `area`:
+    /// position density 1/A (area measure), direction cosine-weighted (solid angle).
+    #[inline]
+    pub fn sample_le_at(&self, p: Vec3, n: Vec3, area: f32, u_dir: Vec2) -> Option<LeSample> {
+        let (dir, pdf_dir) = self.sample_dir(n, u_dir);
+        if pdf_dir <= 0.0 {
+            return None;
+        }
+        Some(LeSample {
+            p,
+            n,
+            dir,
+            le: self.le(n, dir),
+            pdf_pos: 1.0 / area,
+            pdf_dir,
+            delta_pos: false,
+        })
+    }
+
+    /// Densities of [`Self::sample_le_at`]: (1/A by area, the direction's by solid angle).
+    #[inline]
+    pub fn pdf_le_at(&self, area: f32, n: Vec3, dir: Vec3) -> (f32, f32) {
+        (1.0 / area, self.pdf_dir(n, dir))
     }
 
     /// Flux of an emitter of the given area: π A Le per emitting side.

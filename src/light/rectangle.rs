@@ -1,4 +1,4 @@
-use super::{AreaEmission, LeSample, LiSample};
+use super::{area_pdf_li, AreaEmission, LeSample, LiSample};
 use crate::math::Rgb;
 use crate::sampling::area_to_solid_angle;
 use crate::sampling::spherical_rectangle::{RectangleFrame, SphericalRectangle};
@@ -34,9 +34,10 @@ pub struct RectangleLight {
     pub n: Vec3,
     pub area: f32,
     pub emission: AreaEmission,
-    /// Unit vectors along the edges.
+    /// Unit vectors along the edges, and the edges' lengths.
     ux: Vec3,
     uy: Vec3,
+    len: Vec2,
     /// The rectangle in double precision, for the solid-angle parametrization.
     frame: RectangleFrame,
 }
@@ -66,6 +67,7 @@ impl RectangleLight {
             emission,
             ux: ex / lx,
             uy: ey / ly,
+            len: Vec2::new(lx, ly),
             frame: RectangleFrame::new(corner, ex, ey),
         })
     }
@@ -117,9 +119,9 @@ impl RectangleLight {
     #[inline]
     pub fn samples_solid_angle(&self, p_ref: Vec3) -> bool {
         let q = p_ref - self.corner;
-        let (lx, ly) = (self.ex.length(), self.ey.length());
         let (s, t) = (q.dot(self.ux), q.dot(self.uy));
-        let nearest = self.corner + s.clamp(0.0, lx) * self.ux + t.clamp(0.0, ly) * self.uy;
+        let nearest =
+            self.corner + s.clamp(0.0, self.len.x) * self.ux + t.clamp(0.0, self.len.y) * self.uy;
         self.area >= SOLID_ANGLE_SAMPLING_MIN * (p_ref - nearest).length_squared()
     }
 
@@ -142,29 +144,12 @@ impl RectangleLight {
             }
             None => (self.point(u), None),
         };
-        let d = p - p_ref;
-        let dist2 = d.length_squared();
-        if dist2 == 0.0 {
-            return None;
-        }
-        let dist = dist2.sqrt();
-        let wi = d / dist;
-        let pdf = match solid {
-            Some(omega) => (1.0 / omega) as f32,
-            None => area_to_solid_angle(1.0 / self.area, wi.dot(self.n).abs(), dist2),
-        };
-        if pdf <= 0.0 || !pdf.is_finite() {
-            return None;
-        }
-        Some(LiSample {
-            p,
-            n: self.n,
-            wi,
-            dist,
-            li: self.emission.le(self.n, -wi),
-            pdf,
-            delta: false,
-        })
+        let inv_area = 1.0 / self.area;
+        self.emission
+            .li_sample(p_ref, p, self.n, |wi, dist2| match solid {
+                Some(omega) => (1.0 / omega) as f32,
+                None => area_to_solid_angle(inv_area, wi.dot(self.n).abs(), dist2),
+            })
     }
 
     /// The solid-angle density of [`Self::sample_li`] from `p_ref` at the light point `p` (normal `n`):
@@ -173,35 +158,19 @@ impl RectangleLight {
     pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
         match self.spherical(p_ref) {
             Some(sr) => (1.0 / sr.solid_angle()) as f32,
-            None => {
-                let d = p - p_ref;
-                let dist2 = d.length_squared();
-                area_to_solid_angle(1.0 / self.area, (d / dist2.sqrt()).dot(n).abs(), dist2)
-            }
+            None => area_pdf_li(self.area, p_ref, p, n),
         }
     }
 
     #[inline]
     pub fn sample_le(&self, u_pos: Vec2, u_dir: Vec2) -> Option<LeSample> {
-        let p = self.point(u_pos);
-        let (dir, pdf_dir) = self.emission.sample_dir(self.n, u_dir);
-        if pdf_dir <= 0.0 {
-            return None;
-        }
-        Some(LeSample {
-            p,
-            n: self.n,
-            dir,
-            le: self.emission.le(self.n, dir),
-            pdf_pos: 1.0 / self.area,
-            pdf_dir,
-            delta_pos: false,
-        })
+        self.emission
+            .sample_le_at(self.point(u_pos), self.n, self.area, u_dir)
     }
 
     #[inline]
     pub fn pdf_le(&self, n: Vec3, dir: Vec3) -> (f32, f32) {
-        (1.0 / self.area, self.emission.pdf_dir(n, dir))
+        self.emission.pdf_le_at(self.area, n, dir)
     }
 
     pub fn power(&self) -> Rgb {

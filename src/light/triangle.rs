@@ -1,4 +1,4 @@
-use super::{AreaEmission, LeSample, LiSample};
+use super::{area_pdf_li, AreaEmission, LeSample, LiSample};
 use crate::math::Rgb;
 use crate::sampling::{area_to_solid_angle, warp::square_to_uniform_triangle};
 use glam::{Vec2, Vec3};
@@ -32,57 +32,27 @@ impl TriangleLight {
 
     #[inline]
     pub fn sample_li(&self, p_ref: Vec3, u: Vec2) -> Option<LiSample> {
-        let p = self.point(u);
-        let d = p - p_ref;
-        let dist2 = d.length_squared();
-        if dist2 == 0.0 {
-            return None;
-        }
-        let dist = dist2.sqrt();
-        let wi = d / dist;
-        let pdf = area_to_solid_angle(1.0 / self.area, wi.dot(self.n).abs(), dist2);
-        if pdf <= 0.0 || !pdf.is_finite() {
-            return None;
-        }
-        Some(LiSample {
-            p,
-            n: self.n,
-            wi,
-            dist,
-            li: self.emission.le(self.n, -wi),
-            pdf,
-            delta: false,
-        })
+        let inv_area = 1.0 / self.area;
+        self.emission
+            .li_sample(p_ref, self.point(u), self.n, |wi, dist2| {
+                area_to_solid_angle(inv_area, wi.dot(self.n).abs(), dist2)
+            })
     }
 
     #[inline]
     pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
-        let d = p - p_ref;
-        let dist2 = d.length_squared();
-        area_to_solid_angle(1.0 / self.area, (d / dist2.sqrt()).dot(n).abs(), dist2)
+        area_pdf_li(self.area, p_ref, p, n)
     }
 
     #[inline]
     pub fn sample_le(&self, u_pos: Vec2, u_dir: Vec2) -> Option<LeSample> {
-        let p = self.point(u_pos);
-        let (dir, pdf_dir) = self.emission.sample_dir(self.n, u_dir);
-        if pdf_dir <= 0.0 {
-            return None;
-        }
-        Some(LeSample {
-            p,
-            n: self.n,
-            dir,
-            le: self.emission.le(self.n, dir),
-            pdf_pos: 1.0 / self.area,
-            pdf_dir,
-            delta_pos: false,
-        })
+        self.emission
+            .sample_le_at(self.point(u_pos), self.n, self.area, u_dir)
     }
 
     #[inline]
     pub fn pdf_le(&self, n: Vec3, dir: Vec3) -> (f32, f32) {
-        (1.0 / self.area, self.emission.pdf_dir(n, dir))
+        self.emission.pdf_le_at(self.area, n, dir)
     }
 
     pub fn power(&self) -> Rgb {

@@ -36,6 +36,24 @@ pub struct ChiResult {
     pub zero_pdf_hits: Vec<(usize, usize)>,
 }
 
+impl ChiResult {
+    /// Asserts that the chi-square test does not reject the sampler at the Šidák-corrected level for one of
+    /// `tests` tests (overall 1 %), naming `name` and the statistic in the message.
+    pub fn assert_passes(&self, name: &str, tests: usize) {
+        let alpha = significance(tests);
+        assert!(
+            self.p_value >= alpha,
+            "{name}: chi-square rejects the sampler: statistic {:.1} on {} dof, p = {:.3e} < {alpha:.3e} \
+             (pdf integral {:.6}, successful samples {:.6})",
+            self.statistic,
+            self.dof,
+            self.p_value,
+            self.pdf_integral,
+            self.success_fraction
+        );
+    }
+}
+
 /// One draw of the sampler under test.
 #[derive(Clone, Copy, Debug)]
 pub enum Draw {

@@ -167,25 +167,28 @@ pub fn small_cornell(res: u32, smooth_sphere: bool, point: bool) -> Scene {
     if point {
         b.point_light(Vec3::new(0.5, 0.6, 0.4), Vec3::splat(1.5));
     }
-    b.camera(
-        Camera::new(
-            Vec3::new(0.0, 0.0, 3.6),
-            Vec3::ZERO,
-            Vec3::Y,
-            40.0,
-            res,
-            res,
-            0.0,
-            1.0,
-        )
-        .unwrap(),
-    );
+    b.camera(box_camera(res));
     b.build().unwrap()
 }
 
 /// Gives the shape named `shape` a material of its own, after the scene is built (materials enter only at
 /// shading time, so geometry, lights and the BVH are unaffected). Lets a test run one scene with several
 /// materials on one object, e.g. `set_material(&mut s, "smooth sphere", m)`. Panics if no shape has that name.
+/// The pinhole camera of the test boxes: 3.6 in front of the origin, looking at it, 40° vertical field.
+fn box_camera(res: u32) -> Camera {
+    Camera::new(
+        Vec3::new(0.0, 0.0, 3.6),
+        Vec3::ZERO,
+        Vec3::Y,
+        40.0,
+        res,
+        res,
+        0.0,
+        1.0,
+    )
+    .unwrap()
+}
+
 pub fn set_material(scene: &mut Scene, shape: &str, m: Material) {
     let id = scene.materials.len() as u32;
     scene.materials.push(m);
@@ -346,19 +349,7 @@ pub fn open_box(res: u32, light_half: f32, le: f32) -> SceneBuilder {
         white,
         emission(le),
     );
-    b.camera(
-        Camera::new(
-            Vec3::new(0.0, 0.0, 3.6),
-            Vec3::ZERO,
-            Vec3::Y,
-            40.0,
-            res,
-            res,
-            0.0,
-            1.0,
-        )
-        .unwrap(),
-    );
+    b.camera(box_camera(res));
     b
 }
 
