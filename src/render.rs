@@ -3,9 +3,8 @@
 //! whatever the thread count (each sample's random stream is keyed by seed, pixel and sample index; only
 //! the order of splat sums differs, within float rounding).
 use crate::film::Film;
-use crate::integrators::{sample_pixel, AuxImages, IntegratorSettings, ThreadState};
+use crate::integrators::{sample_pixel_keyed, AuxImages, IntegratorSettings, ThreadState};
 use crate::math::Rgb;
-use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::stats::{BadSampleTable, BadSamples, Estimator};
 use anyhow::{anyhow, Result};
@@ -286,21 +285,16 @@ pub fn render_into(
                     for (i, (s, c)) in sum.iter_mut().zip(count.iter_mut()).enumerate() {
                         let px = (i as u32) % w;
                         let py = y0 + (i as u32) / w;
-                        let pixel_index = py as u64 * w as u64 + px as u64;
                         for k in 0..pass_spp {
                             let sample_index = first + k as u64;
                             ts.current = (px, py, sample_index);
-                            let mut sampler =
-                                Sampler::new(settings.seed, pixel_index, sample_index, 0);
-                            let mut light_sampler =
-                                Sampler::new(settings.seed, pixel_index, sample_index, 1);
-                            let v = sample_pixel(
+                            let v = sample_pixel_keyed(
                                 scene,
                                 &settings.integrator,
                                 px,
                                 py,
-                                &mut sampler,
-                                &mut light_sampler,
+                                settings.seed,
+                                sample_index,
                                 &mut ts,
                             );
                             if let Some(v) = ts.admit(Estimator::Sample, v) {

@@ -179,7 +179,7 @@ impl SurfaceBsdf {
 
     /// Veach's correction for the adjoint BSDF with shading normals (thesis §5.3, eq. 5.18): in importance
     /// transport the throughput gains |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|). One in radiance transport.
-    #[inline]
+    #[inline(always)]
     pub fn shading_normal_correction(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
         match mode {
             TransportMode::Radiance => 1.0,
@@ -233,9 +233,43 @@ impl SurfaceBsdf {
         }
     }
 
+    /// The forward density of [`Self::pdf`] alone (wi given wo), for walks that never need the reverse one
+    /// (the path tracer's MIS).
+    #[inline]
+    pub fn pdf_forward(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
+        match self.local_pair(wo, wi) {
+            Some((o, i)) => self.bsdf.pdf(o, i, mode),
+            None => 0.0,
+        }
+    }
+
     /// Samples wi given wo.
     #[inline]
     pub fn sample(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<SurfaceSample> {
+        self.sample_with::<true>(wo, u_lobe, u, mode)
+    }
+
+    /// [`Self::sample`] without the reverse density, for walks that never need it (the path tracer): the
+    /// sample is the same, but `pdf_rev` is NaN, so that a use by mistake shows as rejected samples.
+    #[inline]
+    pub fn sample_forward(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<SurfaceSample> {
+        self.sample_with::<false>(wo, u_lobe, u, mode)
+    }
+
+    #[inline(always)]
+    fn sample_with<const REVERSE: bool>(
         &self,
         wo: Vec3,
         u_lobe: f32,
@@ -256,7 +290,9 @@ impl SurfaceBsdf {
             return None;
         }
         let f = s.f * self.shading_normal_correction(wo, wi, mode);
-        let pdf_rev = if s.delta {
+        let pdf_rev = if !REVERSE {
+            f32::NAN
+        } else if s.delta {
             s.pdf
         } else {
             self.bsdf.pdf(s.wi, wo_l, mode.adjoint())

@@ -26,7 +26,7 @@ impl DirectSample {
 pub fn sample_light(scene: &Scene, p: Vec3, sampler: &mut Sampler) -> Option<DirectSample> {
     let u = sampler.next_1d();
     let u2 = sampler.next_2d();
-    let (li, pmf, _) = scene.light_sampler.sample(u)?;
+    let (li, pmf) = scene.light_sampler.pick(u)?;
     let ls = scene.lights[li].sample_li(p, u2)?;
     if ls.pdf <= 0.0 || ls.li == Vec3::ZERO {
         return None;

@@ -139,8 +139,21 @@ impl ThreadState {
 
     /// The contribution `c` of estimator `e` to the current sample if it may enter the film (finite and
     /// non-negative in every channel); otherwise None, and the sample is counted against `e`.
+    ///
+    /// Called for every term of every sample, so the common case (no injected NaN, a valid value) is a few
+    /// compares inlined at the caller; injection and rejection are out of line.
     #[inline]
     pub fn admit(&mut self, e: Estimator, c: Rgb) -> Option<Rgb> {
+        if self.inject_nan.is_none() && is_valid_contribution(c) {
+            return Some(c);
+        }
+        self.admit_slow(e, c)
+    }
+
+    /// [`Self::admit`] with an injected NaN possible or an invalid value.
+    #[cold]
+    #[inline(never)]
+    fn admit_slow(&mut self, e: Estimator, c: Rgb) -> Option<Rgb> {
         let c = match self.inject_nan {
             Some(f) if f.estimator == e && (f.pixel.0, f.pixel.1, f.sample) == self.current => {
                 Rgb::splat(f32::NAN)
@@ -148,18 +161,17 @@ impl ThreadState {
             _ => c,
         };
         if is_valid_contribution(c) {
-            Some(c)
-        } else {
-            let (x, y, s) = self.current;
-            self.bad.record(e, x, y, s);
-            self.trace(|| {
-                format!(
-                    "  REJECTED {}: {c:.5} is not finite and non-negative",
-                    e.describe()
-                )
-            });
-            None
+            return Some(c);
         }
+        let (x, y, s) = self.current;
+        self.bad.record(e, x, y, s);
+        self.trace(|| {
+            format!(
+                "  REJECTED {}: {c:.5} is not finite and non-negative",
+                e.describe()
+            )
+        });
+        None
     }
 
     /// Adds a light-tracing contribution of estimator `e` at a raster position, rejecting (and counting)
@@ -211,4 +223,27 @@ pub fn sample_pixel(
         }
         IntegratorKind::Bdpt => bdpt::sample(scene, settings, px, py, sampler, light_sampler, ts),
     }
+}
+
+/// Sample `sample_index` of pixel (px, py) under `seed`, with its random streams keyed as the render loop
+/// keys them (see [`Sampler::new`]): the camera stream is domain 0, the light subpath's domain 1. The
+/// path tracer has no light subpath, so its second stream is not built. Same result as [`sample_pixel`]
+/// with those two streams.
+#[inline]
+pub fn sample_pixel_keyed(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    px: u32,
+    py: u32,
+    seed: u64,
+    sample_index: u64,
+    ts: &mut ThreadState,
+) -> Rgb {
+    let pixel_index = py as u64 * scene.camera.width as u64 + px as u64;
+    let mut sampler = Sampler::new(seed, pixel_index, sample_index, 0);
+    if settings.kind == IntegratorKind::Path {
+        return path::sample(scene, settings, px, py, &mut sampler, ts);
+    }
+    let mut light_sampler = Sampler::new(seed, pixel_index, sample_index, 1);
+    sample_pixel(scene, settings, px, py, &mut sampler, &mut light_sampler, ts)
 }

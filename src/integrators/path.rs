@@ -111,7 +111,7 @@ pub fn li(
                         let w = if ds.ls.delta {
                             1.0
                         } else {
-                            let (p_bsdf, _) = bsdf.pdf(wo, ds.ls.wi, TransportMode::Radiance);
+                            let p_bsdf = bsdf.pdf_forward(wo, ds.ls.wi, TransportMode::Radiance);
                             mis.weight2(p_light, p_bsdf)
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
@@ -132,7 +132,8 @@ pub fn li(
             }
         }
         let u_lobe = sampler.next_1d();
-        let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance) else {
+        let Some(bs) = bsdf.sample_forward(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
+        else {
             break;
         };
         beta *= bs.weight;

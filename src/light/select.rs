@@ -34,6 +34,12 @@ impl LightSampler {
         self.dist.sample(u)
     }
 
+    /// (light index, its probability): [`Self::sample`] without the remapped `u`.
+    #[inline]
+    pub fn pick(&self, u: f32) -> Option<(usize, f32)> {
+        self.dist.pick(u)
+    }
+
     #[inline]
     pub fn pmf(&self, light: usize) -> f32 {
         self.dist.pmf(light)

@@ -54,11 +54,28 @@ impl Distribution1D {
     /// within the chosen bin, so it can be reused.
     #[inline]
     pub fn sample(&self, u: f32) -> Option<(usize, f32, f32)> {
+        let (i, pmf) = self.pick(u)?;
+        let width = self.cdf[i + 1] - self.cdf[i];
+        let remapped = if width > 0.0 {
+            ((u - self.cdf[i]) / width).clamp(0.0, 1.0 - f32::EPSILON)
+        } else {
+            0.0
+        };
+        Some((i, pmf, remapped))
+    }
+
+    /// The index and probability that [`Self::sample`] returns for `u`, without the remapped `u` (for
+    /// callers that do not reuse it). A single item is picked without a search.
+    #[inline]
+    pub fn pick(&self, u: f32) -> Option<(usize, f32)> {
         if self.is_empty() {
             return None;
         }
-        // first index i with cdf[i+1] > u, skipping zero-probability bins
         let n = self.pmf.len();
+        if n == 1 {
+            return Some((0, self.pmf[0]));
+        }
+        // first index i with cdf[i+1] > u, skipping zero-probability bins
         let mut lo = 0usize;
         let mut hi = n;
         while lo < hi {
@@ -73,13 +90,7 @@ impl Distribution1D {
         while self.pmf[i] == 0.0 && i > 0 {
             i -= 1;
         }
-        let width = self.cdf[i + 1] - self.cdf[i];
-        let remapped = if width > 0.0 {
-            ((u - self.cdf[i]) / width).clamp(0.0, 1.0 - f32::EPSILON)
-        } else {
-            0.0
-        };
-        Some((i, self.pmf[i], remapped))
+        Some((i, self.pmf[i]))
     }
 }
 
@@ -105,6 +116,19 @@ mod tests {
             assert!((c as f32 / n as f32 - d.pmf(i)).abs() < 1e-3);
         }
         assert!(Distribution1D::new(&[0.0, 0.0]).sample(0.5).is_none());
+    }
+
+    #[test]
+    fn a_single_item_is_always_picked_and_keeps_u() {
+        let d = Distribution1D::new(&[2.5]);
+        for u in [0.0, 0.3, 0.999_999_9] {
+            assert_eq!(d.pick(u), Some((0, 1.0)));
+            let (i, p, r) = d.sample(u).unwrap();
+            assert_eq!((i, p), (0, 1.0));
+            // the bin is all of [0, 1): u comes back unchanged (below the clamp at 1 − ε)
+            assert_eq!(r, u.min(1.0 - f32::EPSILON));
+        }
+        assert!(Distribution1D::new(&[0.0]).pick(0.5).is_none());
     }
 }
 
