@@ -116,7 +116,7 @@ impl RectangleLight {
     /// point of the rectangle (a few multiplications; the spherical rectangle may still decline, see
     /// [`SphericalRectangle::new`]). The choice depends on `p_ref` alone, so `sample_li` and `pdf_li`
     /// agree.
-    #[inline]
+    #[inline(always)]
     pub fn samples_solid_angle(&self, p_ref: Vec3) -> bool {
         let q = p_ref - self.corner;
         let (s, t) = (q.dot(self.ux), q.dot(self.uy));

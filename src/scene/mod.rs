@@ -121,6 +121,7 @@ impl Scene {
     }
 
     /// Builds the interaction record of a hit.
+    #[inline]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         match hit.prim {
             PrimitiveRef::Triangle { mesh, tri } => {
@@ -202,7 +203,7 @@ impl Scene {
     }
 
     /// The BSDF at an interaction seen from direction `wo`.
-    #[inline]
+    #[inline(always)]
     pub fn bsdf(&self, si: &SurfaceInteraction, wo: Vec3) -> SurfaceBsdf {
         let mat = &self.materials[self.shapes[si.shape as usize].material as usize];
         SurfaceBsdf::new(mat.bsdf(si), si.shading, si.ng, wo, mat.two_sided)
