@@ -147,6 +147,17 @@ pub struct SurfaceBsdf {
     pub ng: Vec3,
 }
 
+/// Two directions at a surface point, in world space and in the shading frame, checked for light leaks:
+/// made by [`SurfaceBsdf::pair`] for evaluating f and the density of one pair without repeating the change
+/// of frame.
+#[derive(Clone, Copy, Debug)]
+pub struct DirectionPair {
+    wo: Vec3,
+    wi: Vec3,
+    wo_l: Vec3,
+    wi_l: Vec3,
+}
+
 /// A sampled direction in world space, with the reverse density for BDPT.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceSample {
@@ -210,6 +221,27 @@ impl SurfaceBsdf {
         Some((wo_l, wi_l))
     }
 
+    /// The pair (wo, wi) prepared for [`Self::eval_pair`] and [`Self::pdf_pair`], which then share its change
+    /// to the local frame; None where [`Self::eval`] and [`Self::pdf`] are zero for it (a pair that would
+    /// leak light).
+    #[inline]
+    pub fn pair(&self, wo: Vec3, wi: Vec3) -> Option<DirectionPair> {
+        let (wo_l, wi_l) = self.local_pair(wo, wi)?;
+        Some(DirectionPair { wo, wi, wo_l, wi_l })
+    }
+
+    /// [`Self::eval`] of a prepared pair.
+    #[inline]
+    pub fn eval_pair(&self, p: &DirectionPair, mode: TransportMode) -> Rgb {
+        self.bsdf.eval(p.wo_l, p.wi_l, mode) * self.shading_normal_correction(p.wo, p.wi, mode)
+    }
+
+    /// The forward density of [`Self::pdf`] (wi given wo) of a prepared pair.
+    #[inline]
+    pub fn pdf_pair(&self, p: &DirectionPair, mode: TransportMode) -> f32 {
+        self.bsdf.pdf(p.wo_l, p.wi_l, mode)
+    }
+
     /// f_s(wo, wi) in world space, without the cosine, with the adjoint correction in importance transport.
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
@@ -230,16 +262,6 @@ impl SurfaceBsdf {
                 self.bsdf.pdf(i, o, mode.adjoint()),
             ),
             None => (0.0, 0.0),
-        }
-    }
-
-    /// The forward density of [`Self::pdf`] alone (wi given wo), for walks that never need the reverse one
-    /// (the path tracer's MIS).
-    #[inline]
-    pub fn pdf_forward(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
-        match self.local_pair(wo, wi) {
-            Some((o, i)) => self.bsdf.pdf(o, i, mode),
-            None => 0.0,
         }
     }
 

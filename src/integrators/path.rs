@@ -103,15 +103,18 @@ pub fn li(
         // next-event estimation: a path of segments + 1 segments
         if !bsdf.is_delta() {
             if let Some(ds) = direct::sample_light(scene, si.p, sampler) {
-                let f = bsdf.eval(wo, ds.ls.wi, TransportMode::Radiance);
-                if f != Rgb::ZERO {
+                // f, and the BSDF density once the light point is known to be visible, share one change of
+                // frame; a pair that would leak light has f = 0
+                let pair = bsdf.pair(wo, ds.ls.wi);
+                let f = pair.map_or(Rgb::ZERO, |p| bsdf.eval_pair(&p, TransportMode::Radiance));
+                if let (Some(pair), true) = (pair, f != Rgb::ZERO) {
                     ts.rays += 1;
                     if direct::unoccluded(scene, si.p, si.ng, &ds) {
                         let p_light = ds.pdf();
                         let w = if ds.ls.delta {
                             1.0
                         } else {
-                            let p_bsdf = bsdf.pdf_forward(wo, ds.ls.wi, TransportMode::Radiance);
+                            let p_bsdf = bsdf.pdf_pair(&pair, TransportMode::Radiance);
                             mis.weight2(p_light, p_bsdf)
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
