@@ -121,7 +121,6 @@ impl Scene {
     }
 
     /// Builds the interaction record of a hit.
-    #[inline]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         match hit.prim {
             PrimitiveRef::Triangle { mesh, tri } => {
@@ -203,7 +202,7 @@ impl Scene {
     }
 
     /// The BSDF at an interaction seen from direction `wo`.
-    #[inline(always)]
+    #[inline]
     pub fn bsdf(&self, si: &SurfaceInteraction, wo: Vec3) -> SurfaceBsdf {
         let mat = &self.materials[self.shapes[si.shape as usize].material as usize];
         SurfaceBsdf::new(mat.bsdf(si), si.shading, si.ng, wo, mat.two_sided)
