@@ -111,8 +111,8 @@ pub fn default_pass_spp(npix: u64, spp: u32, time_limited: bool) -> u32 {
 }
 
 /// Bytes the render will hold at once: the film's accumulators and one pass's buffers, one splat buffer per
-/// thread (splatting integrators), debug images per thread, the output images, and the scene's geometry and
-/// BVH. `threads` is the resolved count (not 0).
+/// thread (splatting integrators), debug images per thread, the output images, and the scene's geometry,
+/// BVH and flat triangles' shading frames. `threads` is the resolved count (not 0).
 pub fn estimate_memory(scene: &Scene, integrator: &IntegratorSettings, threads: usize) -> u64 {
     let npix = scene.camera.width as u64 * scene.camera.height as u64;
     let threads = threads as u64;
@@ -138,6 +138,11 @@ pub fn estimate_memory(scene: &Scene, integrator: &IntegratorSettings, threads: 
             .meshes
             .iter()
             .map(|m| m.positions.len() as u64 * 32)
+            .sum::<u64>()
+        + scene
+            .flat_frames
+            .iter()
+            .map(|f| (f.len() * std::mem::size_of::<crate::math::Frame>()) as u64)
             .sum::<u64>();
     npix.saturating_mul(per_pixel).saturating_add(geometry)
 }

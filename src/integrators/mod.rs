@@ -245,5 +245,13 @@ pub fn sample_pixel_keyed(
         return path::sample(scene, settings, px, py, &mut sampler, ts);
     }
     let mut light_sampler = Sampler::new(seed, pixel_index, sample_index, 1);
-    sample_pixel(scene, settings, px, py, &mut sampler, &mut light_sampler, ts)
+    sample_pixel(
+        scene,
+        settings,
+        px,
+        py,
+        &mut sampler,
+        &mut light_sampler,
+        ts,
+    )
 }

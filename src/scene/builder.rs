@@ -216,7 +216,20 @@ impl SceneBuilder {
             self.warnings
                 .push("every light has zero power: the image will be black".into());
         }
+        // flat triangles keep their shading frame (Scene::flat_frames); the barycentric point is unused
+        // without vertex normals
+        let flat_frames = self
+            .meshes
+            .iter()
+            .map(|m| match m.normals {
+                Some(_) => Vec::new(),
+                None => (0..m.indices.len())
+                    .map(|t| super::triangle_shading(m, t, (1.0, 0.0, 0.0)).1)
+                    .collect(),
+            })
+            .collect();
         Ok(Scene {
+            flat_frames,
             meshes: self.meshes,
             mesh_shape: self.mesh_shape,
             spheres: self.spheres,

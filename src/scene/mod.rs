@@ -77,6 +77,12 @@ pub struct Scene {
     pub camera: Camera,
     pub defaults: RenderDefaults,
     pub accel: Accel,
+    /// The shading frame of every triangle of each mesh that has no vertex normals (`flat_frames[mesh][tri]`;
+    /// empty for meshes with normals): constant over such a triangle, so [`Scene::interaction`] reads it
+    /// instead of normalizing a cross product and a tangent at every hit. Its normal is the geometric
+    /// normal. Made by [`SceneBuilder::build`] with [`triangle_shading`], bit for bit what
+    /// `interaction` would compute.
+    pub flat_frames: Vec<Vec<Frame>>,
     /// Where the scene came from (for metadata).
     pub source: String,
     /// Problems found while building (the scene still renders).
@@ -125,55 +131,37 @@ impl Scene {
         match hit.prim {
             PrimitiveRef::Triangle { mesh, tri } => {
                 let m = &self.meshes[mesh as usize];
-                let idx = m.indices[tri as usize];
                 let [a, b, c] = m.triangle(tri as usize);
                 let (b1, b2) = (hit.b1, hit.b2);
                 let b0 = 1.0 - b1 - b2;
                 let p = b0 * a + b1 * b + b2 * c;
-                let mut ng = (b - a).cross(c - a).normalize();
-                let mut ns = ng;
-                if let Some(normals) = &m.normals {
-                    let (n0, n1, n2) = (
-                        normals[idx[0] as usize],
-                        normals[idx[1] as usize],
-                        normals[idx[2] as usize],
-                    );
-                    if ng.dot(n0 + n1 + n2) < 0.0 {
-                        ng = -ng;
-                    }
-                    let n = (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero();
-                    // a zero or back-facing interpolated normal falls back to the geometric one
-                    ns = if n.dot(ng) > 0.0 { n } else { ng };
-                }
-                let (uv, dpdu) = match &m.uvs {
+                let uv = match &m.uvs {
                     Some(uv) => {
-                        let (t0, t1, t2) = (
-                            uv[idx[0] as usize],
-                            uv[idx[1] as usize],
-                            uv[idx[2] as usize],
-                        );
-                        // ∂p/∂u from the triangle's uv parameterization (pbrt-v4 §6.5.3), for anisotropy
-                        let (d02, d12) = (t0 - t2, t1 - t2);
-                        let det = d02.x * d12.y - d02.y * d12.x;
-                        let dpdu = if det.abs() > 1e-12 {
-                            (d12.y * (a - c) - d02.y * (b - c)) / det
-                        } else {
-                            Vec3::ZERO
-                        };
-                        (b0 * t0 + b1 * t1 + b2 * t2, dpdu)
+                        let idx = m.indices[tri as usize];
+                        b0 * uv[idx[0] as usize]
+                            + b1 * uv[idx[1] as usize]
+                            + b2 * uv[idx[2] as usize]
                     }
-                    None => (Vec2::new(b1, b2), Vec3::ZERO),
+                    None => Vec2::new(b1, b2),
+                };
+                // flat triangles: the frame made at build (checked again for normals added since)
+                let flat = match &m.normals {
+                    None => self
+                        .flat_frames
+                        .get(mesh as usize)
+                        .and_then(|f| f.get(tri as usize)),
+                    Some(_) => None,
+                };
+                let (ng, shading) = match flat {
+                    Some(f) => (f.n, *f),
+                    None => triangle_shading(m, tri as usize, (b0, b1, b2)),
                 };
                 let shape_id = self.mesh_shape[mesh as usize];
                 let shape = &self.shapes[shape_id as usize];
                 SurfaceInteraction {
                     p,
                     ng,
-                    shading: if dpdu == Vec3::ZERO {
-                        Frame::from_normal(ns)
-                    } else {
-                        Frame::from_normal_tangent(ns, dpdu)
-                    },
+                    shading,
                     uv,
                     shape: shape_id,
                     light: shape
@@ -215,4 +203,53 @@ impl Scene {
     pub fn triangle_count(&self) -> usize {
         self.accel.triangle_count()
     }
+}
+
+/// The geometric normal of triangle `tri` of `m` (from the winding, flipped to agree with the vertex normals
+/// if there are any) and its shading frame at barycentric coordinates `(b0, b1, b2)`: around the
+/// interpolated vertex normal (the geometric one where that is zero or faces away), with its first axis
+/// along ∂p/∂u where the mesh has uvs (pbrt-v4 §6.5.3), for anisotropy. Without vertex normals the frame
+/// is the same all over the triangle ([`Scene::flat_frames`]).
+pub fn triangle_shading(m: &Mesh, tri: usize, (b0, b1, b2): (f32, f32, f32)) -> (Vec3, Frame) {
+    let idx = m.indices[tri];
+    let [a, b, c] = m.triangle(tri);
+    let mut ng = (b - a).cross(c - a).normalize();
+    let mut ns = ng;
+    if let Some(normals) = &m.normals {
+        let (n0, n1, n2) = (
+            normals[idx[0] as usize],
+            normals[idx[1] as usize],
+            normals[idx[2] as usize],
+        );
+        if ng.dot(n0 + n1 + n2) < 0.0 {
+            ng = -ng;
+        }
+        let n = (b0 * n0 + b1 * n1 + b2 * n2).normalize_or_zero();
+        // a zero or back-facing interpolated normal falls back to the geometric one
+        ns = if n.dot(ng) > 0.0 { n } else { ng };
+    }
+    let dpdu = match &m.uvs {
+        Some(uv) => {
+            let (t0, t1, t2) = (
+                uv[idx[0] as usize],
+                uv[idx[1] as usize],
+                uv[idx[2] as usize],
+            );
+            // ∂p/∂u from the triangle's uv parameterization (pbrt-v4 §6.5.3), for anisotropy
+            let (d02, d12) = (t0 - t2, t1 - t2);
+            let det = d02.x * d12.y - d02.y * d12.x;
+            if det.abs() > 1e-12 {
+                (d12.y * (a - c) - d02.y * (b - c)) / det
+            } else {
+                Vec3::ZERO
+            }
+        }
+        None => Vec3::ZERO,
+    };
+    let frame = if dpdu == Vec3::ZERO {
+        Frame::from_normal(ns)
+    } else {
+        Frame::from_normal_tangent(ns, dpdu)
+    };
+    (ng, frame)
 }
