@@ -139,7 +139,7 @@ fn rel_density(a: f32, b: f32) -> f64 {
 fn walked_direction(v: &Vertex, p: Vec3) -> Vec3 {
     let d = p - v.p;
     let origin = match &v.kind {
-        VertexKind::Surface { si, .. } => si.spawn_origin(d),
+        VertexKind::Surface { .. } => v.spawn_origin(d),
         _ if v.ng == Vec3::ZERO => v.p,
         _ => offset_ray_origin(v.p, if d.dot(v.ng) >= 0.0 { v.ng } else { -v.ng }),
     };
@@ -398,7 +398,7 @@ fn check_scene(name: &str, scene: &Scene, seed: u64, samples: u64) -> Tally {
                 }
                 tally.per_strategy[strategy_slot(s, t)] += 1;
                 if z.iter().any(
-                    |v| matches!(&v.kind, VertexKind::Surface { si, .. } if si.shape == sphere),
+                    |v| matches!(&v.kind, VertexKind::Surface { shape, .. } if *shape == sphere),
                 ) {
                     tally.sphere_paths += 1;
                 }

@@ -33,7 +33,7 @@ pub fn connect(
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
         let le = match &b.kind {
-            VertexKind::Surface { si, .. } => scene.lights[si.light? as usize].le(si.ng, b.wo),
+            VertexKind::Surface { light, .. } => scene.lights[(*light)? as usize].le(b.ng, b.wo),
             VertexKind::Light { light } if b.infinite => {
                 scene.lights[*light as usize].radiance_from(b.w_env())
             }

@@ -220,7 +220,7 @@ fn trace_subpath(ts: &mut ThreadState, name: &str, path: &[Vertex]) {
                 "light {light}{}",
                 if v.infinite { " (at infinity)" } else { "" }
             ),
-            vertex::VertexKind::Surface { si, .. } => format!("surface of shape {}", si.shape),
+            vertex::VertexKind::Surface { shape, .. } => format!("surface of shape {shape}"),
         };
         ts.trace(|| {
             format!(

@@ -47,7 +47,7 @@ pub fn random_walk(
         };
         let wo = -ray.d;
         let bsdf = scene.bsdf(&si, wo);
-        let mut v = Vertex::surface(si, bsdf, wo, beta);
+        let mut v = Vertex::surface(&si, bsdf, wo, beta);
         let prev = path.last().expect("walk starts from an endpoint");
         v.pdf_fwd = if fwd_is_delta {
             DELTA_DENSITY

@@ -30,13 +30,24 @@ fn as_light_endpoint(v: &Vertex) -> Option<Vertex> {
 /// Re-derives a surface vertex as seen from a subpath arriving from `from`.
 fn reoriented(scene: &Scene, v: &Vertex, from: &Vertex) -> Vertex {
     match &v.kind {
-        VertexKind::Surface { si, .. } => {
+        VertexKind::Surface { bsdf, shape, light } => {
             let wo = (from.p - v.p).normalize();
+            // the material's BSDF does not depend on wo; only a two-sided material's frame follows wo's side
+            // (`SurfaceBsdf::new` flips it back if the stored one was flipped)
+            let mat = &scene.materials[scene.shapes[*shape as usize].material as usize];
+            let bsdf = crate::bsdf::SurfaceBsdf::new(bsdf.bsdf, bsdf.frame, bsdf.ng, wo, mat.two_sided);
             // keep the per-sample delta flag: it says which lobe the path took here, which the geometry
             // alone cannot tell
             Vertex {
-                delta: v.delta,
-                ..Vertex::surface(*si, scene.bsdf(si, wo), wo, v.beta)
+                kind: VertexKind::Surface {
+                    bsdf,
+                    shape: *shape,
+                    light: *light,
+                },
+                wo,
+                pdf_fwd: 0.0,
+                pdf_rev: 0.0,
+                ..*v
             }
         }
         _ => *v,

@@ -20,10 +20,13 @@ pub enum VertexKind {
     Camera,
     /// A point on a light (area or point), index into `scene.lights`.
     Light { light: u32 },
-    /// A scattering point; `light` if the surface also emits.
+    /// A scattering point: its BSDF, the shape hit, and `light` if the surface also emits. Only what the
+    /// connections and weights read is kept of the hit record (position and geometric normal are the
+    /// vertex's own `p` and `ng`), so that a vertex stays small to copy.
     Surface {
-        si: SurfaceInteraction,
         bsdf: SurfaceBsdf,
+        shape: u32,
+        light: Option<u32>,
     },
 }
 
@@ -92,9 +95,13 @@ impl Vertex {
         -self.ng
     }
 
-    pub fn surface(si: SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
+    pub fn surface(si: &SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
         Vertex {
-            kind: VertexKind::Surface { si, bsdf },
+            kind: VertexKind::Surface {
+                bsdf,
+                shape: si.shape,
+                light: si.light,
+            },
             p: si.p,
             ng: si.ng,
             wo,
@@ -104,6 +111,13 @@ impl Vertex {
             infinite: false,
             delta: false,
         }
+    }
+
+    /// The origin of a ray leaving this vertex in direction `d`, offset off the surface on `d`'s side
+    /// (for a surface vertex, the same point as [`SurfaceInteraction::spawn_origin`] of its hit record).
+    #[inline]
+    pub fn spawn_origin(&self, d: Vec3) -> Vec3 {
+        crate::math::offset_ray_origin(self.p, if d.dot(self.ng) >= 0.0 { self.ng } else { -self.ng })
     }
 
     /// Converts a solid-angle density of leaving this vertex toward `next` into an area density at `next`:
@@ -182,7 +196,7 @@ impl Vertex {
     pub fn light_index(&self) -> Option<u32> {
         match &self.kind {
             VertexKind::Light { light } => Some(*light),
-            VertexKind::Surface { si, .. } => si.light,
+            VertexKind::Surface { light, .. } => *light,
             VertexKind::Camera => None,
         }
     }
