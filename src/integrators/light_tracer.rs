@@ -2,7 +2,10 @@
 //! each light subpath vertex is joined to a sampled lens point and splatted to the pixel it projects to.
 //! Unweighted: the strategies (s, 1) alone estimate every path except those the camera sees through a
 //! specular chain only.
+use super::bdpt::vertex::Vertex;
 use super::bdpt::{connect, subpath};
+use crate::math::Rgb;
+use glam::Vec3;
 use super::{IntegratorSettings, ThreadState};
 use crate::sampling::Sampler;
 use crate::scene::Scene;
@@ -28,10 +31,19 @@ pub fn sample(
     let record = ts.aux.enabled();
     // s = 1 (t = 1) is the path of one segment, the emitter seen directly: left out by hide_emitters
     let s_min = if settings.hide_emitters { 2 } else { 1 };
+    // the lens point each connection samples (not needed here: light tracing takes no MIS weight)
+    let mut lens = Vertex::camera(Vec3::ZERO, Vec3::ZERO, Rgb::ZERO, 0.0);
     for s in s_min..=buf.light.len() {
-        if let Some(conn) =
-            connect::connect(scene, &buf.light, &buf.cam, s, 1, sampler, &mut ts.rays)
-        {
+        if let Some(conn) = connect::connect_into(
+            scene,
+            &buf.light,
+            &buf.cam,
+            s,
+            1,
+            sampler,
+            &mut ts.rays,
+            &mut lens,
+        ) {
             let r = conn
                 .raster
                 .expect("t = 1 connections carry a raster position");

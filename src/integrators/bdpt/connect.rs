@@ -19,7 +19,17 @@ pub struct Connection {
     pub raster: Option<Vec2>,
 }
 
+/// [`connect_into`]'s result: the endpoint it resampled, if any, is in its `endpoint` argument.
+#[derive(Clone, Copy, Debug)]
+pub struct Joined {
+    pub c: Rgb,
+    /// s = 1 or t = 1: `endpoint` holds the resampled light point or lens point.
+    pub resampled: bool,
+    pub raster: Option<Vec2>,
+}
+
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
+/// (The renderer calls [`connect_into`], which leaves the resampled endpoint in a buffer of the caller's.)
 pub fn connect(
     scene: &Scene,
     light: &[Vertex],
@@ -29,6 +39,28 @@ pub fn connect(
     sampler: &mut Sampler,
     rays: &mut u64,
 ) -> Option<Connection> {
+    let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
+    let j = connect_into(scene, light, cam, s, t, sampler, rays, &mut endpoint)?;
+    Some(Connection {
+        c: j.c,
+        sampled: j.resampled.then_some(endpoint),
+        raster: j.raster,
+    })
+}
+
+/// Connects strategy (s, t) as [`connect`] does, writing the resampled endpoint (s = 1 or t = 1) to
+/// `endpoint` instead of returning it, so that no vertex is moved through the return value.
+#[allow(clippy::too_many_arguments)]
+pub fn connect_into(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    rays: &mut u64,
+    endpoint: &mut Vertex,
+) -> Option<Joined> {
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
@@ -40,9 +72,9 @@ pub fn connect(
             _ => return None,
         };
         let c = b.beta * le;
-        return (c != Rgb::ZERO).then_some(Connection {
+        return (c != Rgb::ZERO).then_some(Joined {
             c,
-            sampled: None,
+            resampled: false,
             raster: None,
         });
     }
@@ -70,15 +102,18 @@ pub fn connect(
         }
         // W_e / p_ω(lens seen from a) = W_e · cos_lens · A_lens / d²
         let c = a.beta * f_a * a.abs_cos(cs.wi) * (cs.importance / cs.pdf);
-        let lens = Vertex::camera(
+        if c == Rgb::ZERO {
+            return None;
+        }
+        *endpoint = Vertex::camera(
             cs.p_lens,
             scene.camera.frame.n,
             Rgb::splat(scene.camera.lens_area()),
             1.0 / scene.camera.lens_area(),
         );
-        return (c != Rgb::ZERO).then_some(Connection {
+        return Some(Joined {
             c,
-            sampled: Some(lens),
+            resampled: true,
             raster: Some(cs.raster),
         });
     }
@@ -98,14 +133,17 @@ pub fn connect(
             return None;
         }
         let c = b.beta * f_b * b.abs_cos(ds.ls.wi) * ds.ls.li / ds.pdf();
-        let x0 = if scene.lights[ds.light as usize].is_infinite() {
+        if c == Rgb::ZERO {
+            return None;
+        }
+        *endpoint = if scene.lights[ds.light as usize].is_infinite() {
             Vertex::infinite_light(ds.light, ds.ls.p, ds.ls.wi, Rgb::ZERO, 0.0)
         } else {
             Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0)
         };
-        return (c != Rgb::ZERO).then_some(Connection {
+        return Some(Joined {
             c,
-            sampled: Some(x0),
+            resampled: true,
             raster: None,
         });
     }
@@ -137,9 +175,9 @@ pub fn connect(
     if !scene.visible(a.p, a.ng, b.p, b.ng) {
         return None;
     }
-    Some(Connection {
+    Some(Joined {
         c,
-        sampled: None,
+        resampled: false,
         raster: None,
     })
 }

@@ -154,6 +154,8 @@ pub fn sample(
         trace_subpath(ts, "light", &buf.light);
     }
     let record = ts.aux.enabled();
+    // the resampled endpoint of s = 1 and t = 1, overwritten by each connection that resamples one
+    let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
         // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
@@ -169,12 +171,20 @@ pub fn sample(
             if k < 1 || k > max_depth as usize || (k == 1 && settings.hide_emitters) {
                 continue;
             }
-            let Some(conn) =
-                connect::connect(scene, &buf.light, &buf.cam, s, t, sampler, &mut ts.rays)
-            else {
+            let Some(conn) = connect::connect_into(
+                scene,
+                &buf.light,
+                &buf.cam,
+                s,
+                t,
+                sampler,
+                &mut ts.rays,
+                &mut endpoint,
+            ) else {
                 continue;
             };
-            let w = weight_with_endpoint(scene, settings, &buf, s, t, conn.sampled.as_ref());
+            let sampled = conn.resampled.then_some(&endpoint);
+            let w = weight_with_endpoint(scene, settings, &buf, s, t, sampled);
             let c = conn.c * w;
             ts.trace(|| {
                 let to = conn
