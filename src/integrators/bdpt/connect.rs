@@ -49,8 +49,11 @@ pub fn connect(
 }
 
 /// Connects strategy (s, t) as [`connect`] does, writing the resampled endpoint (s = 1 or t = 1) to
-/// `endpoint` instead of returning it, so that no vertex is moved through the return value.
+/// `endpoint` instead of returning it, so that no vertex is moved through the return value. Inlined into
+/// its callers' loops over (s, t): as a call it cost 3 % of a BDPT sample's instructions (callgrind,
+/// benches/README.md), mostly spilling and restoring registers around it.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 pub fn connect_into(
     scene: &Scene,
     light: &[Vertex],
