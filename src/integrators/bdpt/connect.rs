@@ -3,6 +3,7 @@
 //! c_{s,t} = f(x_{s−2} → x_{s−1} → y_{t−1}) G(x_{s−1} ↔ y_{t−1}) f(x_{s−1} → y_{t−1} → y_{t−2}).
 //! s = 0 reads the emission where the camera path landed; s = 1 resamples the light endpoint by next-event
 //! estimation; t = 1 resamples the lens point and splats to the pixel the light vertex projects to.
+use super::mis::next_event_area_density;
 use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::integrators::direct;
@@ -139,10 +140,18 @@ pub fn connect_into(
         if c == Rgb::ZERO {
             return None;
         }
-        *endpoint = if scene.lights[ds.light as usize].is_infinite() {
+        let light = &scene.lights[ds.light as usize];
+        *endpoint = if light.is_infinite() {
             Vertex::infinite_light(ds.light, ds.ls.p, ds.ls.wi, Rgb::ZERO, 0.0)
         } else {
-            Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0)
+            let mut x0 = Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0);
+            // its forward density: how next-event estimation from b picked it, in area measure (the MIS
+            // weight's p_D(z_0), which it need not evaluate again); left 0 for point lights, whose
+            // p_D is their position density
+            if !light.is_delta_position() {
+                x0.pdf_fwd = next_event_area_density(ds.pmf, ds.ls.pdf, &x0, b);
+            }
+            x0
         };
         return Some(Joined {
             c,

@@ -32,11 +32,24 @@ pub struct MisScratch {
 /// (p_L(z_0) = pmf · p_pos, p_D(z_0) = pmf · next-event density at z_1 converted to area at z_0,
 ///  p_L(z_1) = emission density toward z_1, in area measure at z_1).
 pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32, f32, f32) {
+    light_endpoint_densities_given(scene, z0, z1, None)
+}
+
+/// [`light_endpoint_densities`], taking p_D(z_0) as given when the caller has it (`p_d0`: the next-event
+/// sample that placed z_0 on a light of finite extent, see [`next_event_area_density`]) instead of
+/// evaluating the light's next-event density again.
+#[inline]
+pub fn light_endpoint_densities_given(
+    scene: &Scene,
+    z0: &Vertex,
+    z1: &Vertex,
+    p_d0: Option<f32>,
+) -> (f32, f32, f32) {
     let light_index = z0.light_index().expect("z0 lies on a light");
     let light = &scene.lights[light_index as usize];
     let pmf = scene.light_sampler.pmf(light_index as usize);
-    let p_l1 = super::vertex::light_emission_density(scene, z0, z1);
     if z0.infinite {
+        let p_l1 = super::vertex::light_emission_density(scene, z0, z1);
         // the endpoint is a direction: emission and next-event estimation both pick it by the light's
         // directional density (1 for a directional light)
         let p = pmf
@@ -47,18 +60,30 @@ pub fn light_endpoint_densities(scene: &Scene, z0: &Vertex, z1: &Vertex) -> (f32
             };
         return (p, p, p_l1);
     }
-    let d = z1.p - z0.p;
-    let dist2 = d.length_squared();
-    let w = d / dist2.sqrt();
-    let (pdf_pos, _) = light.pdf_le(z0.ng, w);
+    // p_L(z_1) as `light_emission_density` computes it; a finite light's position density does not depend
+    // on the direction, so the same call gives p_pos
+    let (pdf_pos, pdf_dir) = light.pdf_le(z0.ng, (z1.p - z0.p).normalize());
+    let p_l1 = z0.convert_density(pdf_dir, z1);
     let p_l0 = pmf * pdf_pos;
     let p_d0 = if light.is_delta_position() {
         p_l0
+    } else if let Some(p) = p_d0 {
+        p
     } else {
-        let pdf_solid = light.pdf_li(z1.p, z0.p, z0.ng);
-        pmf * pdf_solid * w.dot(z0.ng).abs() / dist2
+        next_event_area_density(pmf, light.pdf_li(z1.p, z0.p, z0.ng), z0, z1)
     };
     (p_l0, p_d0, p_l1)
+}
+
+/// p_D(z_0): the density with which next-event estimation from z_1 picks z_0 on a light of finite extent,
+/// in area measure at z_0, from its solid-angle density `pdf_solid` at z_1 and the light's choice
+/// probability `pmf`: pmf · p_ω · |cos θ_0| / d² (Veach 1997, eq. 8.10's conversion).
+#[inline]
+pub fn next_event_area_density(pmf: f32, pdf_solid: f32, z0: &Vertex, z1: &Vertex) -> f32 {
+    let d = z1.p - z0.p;
+    let dist2 = d.length_squared();
+    let w = d / dist2.sqrt();
+    pmf * pdf_solid * w.dot(z0.ng).abs() / dist2
 }
 
 /// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]` (their last vertices

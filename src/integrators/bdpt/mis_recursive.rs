@@ -23,7 +23,7 @@
 //! connection adds the two nearest terms on each side explicitly, with its own densities, plus
 //! h(modified ratios) · C_{t−3} and h(modified ratios) · A_{s−3}. A density of 0 in a denominator makes
 //! its ratio 0, as in the walk (the strategies beyond it cannot make the path).
-use super::mis::light_endpoint_densities;
+use super::mis::light_endpoint_densities_given;
 use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::sampling::MisHeuristic;
@@ -41,8 +41,9 @@ struct LightEnd {
 }
 
 impl LightEnd {
-    fn new(scene: &Scene, z0: &Vertex, z1: &Vertex) -> Self {
-        let (p_l0, p_d0, p_l1) = light_endpoint_densities(scene, z0, z1);
+    /// `p_d0`: p_D(z_0) if known (see [`light_endpoint_densities_given`]).
+    fn new(scene: &Scene, z0: &Vertex, z1: &Vertex, p_d0: Option<f32>) -> Self {
+        let (p_l0, p_d0, p_l1) = light_endpoint_densities_given(scene, z0, z1, p_d0);
         let (unhittable, lens_invisible) = match &z0.kind {
             VertexKind::Light { light } => {
                 let l = &scene.lights[*light as usize];
@@ -130,7 +131,7 @@ impl MisPrefixes {
             self.light.resize(light.len(), 0.0);
             return;
         }
-        let end = LightEnd::new(scene, &light[0], &light[1]);
+        let end = LightEnd::new(scene, &light[0], &light[1], None);
         self.light_end = end;
         let p_l0 = end.p_l0 as f64;
         if p_l0.is_nan() || p_l0 <= 0.0 {
@@ -200,8 +201,13 @@ pub fn weight(
         return 0.0;
     }
     let end = match s {
-        0 => LightEnd::new(scene, b, &cam[t - 2]),
-        1 => LightEnd::new(scene, a.expect("s = 1"), b),
+        0 => LightEnd::new(scene, b, &cam[t - 2], None),
+        // a next-event endpoint (s = 1, t ≥ 2) made by `connect` carries p_D(z_0) as its forward density
+        1 => {
+            let a = a.expect("s = 1");
+            let p_d0 = (t >= 2 && sampled.is_some() && a.pdf_fwd > 0.0).then_some(a.pdf_fwd);
+            LightEnd::new(scene, a, b, p_d0)
+        }
         _ => pre.light_end,
     };
     let own = end.lambda(s, k);
