@@ -59,6 +59,7 @@ impl BdptBuffers {
 /// The MIS weight of (s, t), with the resampled endpoint (if any) standing for cam[0] (t = 1: the lens point)
 /// or light[0] (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
 /// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`.
+#[inline]
 pub fn weight_with_endpoint(
     scene: &Scene,
     settings: &IntegratorSettings,
