@@ -202,10 +202,16 @@ pub fn weight(
     }
     let end = match s {
         0 => LightEnd::new(scene, b, &cam[t - 2], None),
-        // a next-event endpoint (s = 1, t ≥ 2) made by `connect` carries p_D(z_0) as its forward density
         1 => {
             let a = a.expect("s = 1");
-            let p_d0 = (t >= 2 && sampled.is_some() && a.pdf_fwd > 0.0).then_some(a.pdf_fwd);
+            let p_d0 = if k == 1 {
+                // (1, 1) and the strategies that make its path (i = 0, 2) never pick z_0 by next-event
+                // estimation: λ reads no p_D
+                Some(0.0)
+            } else {
+                // a next-event endpoint made by `connect` carries p_D(z_0) as its forward density
+                (sampled.is_some() && a.pdf_fwd > 0.0).then_some(a.pdf_fwd)
+            };
             LightEnd::new(scene, a, b, p_d0)
         }
         _ => pre.light_end,
