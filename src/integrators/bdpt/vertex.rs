@@ -223,11 +223,12 @@ pub fn light_emission_density(scene: &Scene, z0: &Vertex, z1: &Vertex) -> f32 {
 mod tests {
     use super::*;
 
-    /// Vertices are copied into subpath buffers and out of connections on every sample: keep one within
-    /// four 64-byte cache lines (240 bytes when written: a 180-byte kind holding the hit record and the BSDF).
+    /// Vertices are copied into subpath buffers on every sample: keep one within three 64-byte cache lines
+    /// (168 bytes when written: a 108-byte kind holding the BSDF, the shape and the light index; 240 bytes
+    /// while the kind held the whole hit record).
     #[test]
     fn vertex_fits_four_cache_lines() {
         let size = std::mem::size_of::<Vertex>();
-        assert!(size <= 256, "Vertex grew to {size} bytes");
+        assert!(size <= 192, "Vertex grew to {size} bytes");
     }
 }
