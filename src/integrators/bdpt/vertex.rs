@@ -227,7 +227,7 @@ mod tests {
     /// (168 bytes when written: a 108-byte kind holding the BSDF, the shape and the light index; 240 bytes
     /// while the kind held the whole hit record).
     #[test]
-    fn vertex_fits_four_cache_lines() {
+    fn vertex_fits_three_cache_lines() {
         let size = std::mem::size_of::<Vertex>();
         assert!(size <= 192, "Vertex grew to {size} bytes");
     }
