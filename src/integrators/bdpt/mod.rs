@@ -162,16 +162,23 @@ pub fn sample(
         // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
         // must not be skipped when emission sampling failed (e.g. drew a direction of zero radiance)
         let s_max = if t >= 2 {
-            buf.light.len().max(1)
+            // a camera vertex that scattered through a delta lobe joins nothing (`connect` would refuse
+            // every s ≥ 1 before drawing a sample): only its own emission (s = 0) remains
+            if buf.cam[t - 1].is_connectible() {
+                buf.light.len().max(1)
+            } else {
+                0
+            }
         } else {
             buf.light.len()
         };
-        for s in 0..=s_max {
+        // paths of k = s + t − 1 segments, 1 ≤ k ≤ max_depth; hide_emitters: none of one segment (the
+        // camera sees an emitter directly)
+        let k_min: usize = if settings.hide_emitters { 2 } else { 1 };
+        let s_min = (k_min + 1).saturating_sub(t);
+        let s_max = s_max.min((max_depth as usize + 1).saturating_sub(t));
+        for s in s_min..=s_max {
             let k = s + t - 1;
-            // hide_emitters: no path of one segment (the camera sees an emitter directly)
-            if k < 1 || k > max_depth as usize || (k == 1 && settings.hide_emitters) {
-                continue;
-            }
             let Some(conn) = connect::connect_into(
                 scene,
                 &buf.light,
