@@ -4,12 +4,12 @@
 //! specular chain only.
 use super::bdpt::vertex::Vertex;
 use super::bdpt::{connect, subpath};
-use crate::math::Rgb;
-use glam::Vec3;
 use super::{IntegratorSettings, ThreadState};
+use crate::math::Rgb;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::stats::Estimator;
+use glam::Vec3;
 
 /// Traces one light path and splats its camera connections.
 pub fn sample(

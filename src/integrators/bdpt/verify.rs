@@ -35,7 +35,8 @@ fn reoriented(scene: &Scene, v: &Vertex, from: &Vertex) -> Vertex {
             // the material's BSDF does not depend on wo; only a two-sided material's frame follows wo's side
             // (`SurfaceBsdf::new` flips it back if the stored one was flipped)
             let mat = &scene.materials[scene.shapes[*shape as usize].material as usize];
-            let bsdf = crate::bsdf::SurfaceBsdf::new(bsdf.bsdf, bsdf.frame, bsdf.ng, wo, mat.two_sided);
+            let bsdf =
+                crate::bsdf::SurfaceBsdf::new(bsdf.bsdf, bsdf.frame, bsdf.ng, wo, mat.two_sided);
             // keep the per-sample delta flag: it says which lobe the path took here, which the geometry
             // alone cannot tell
             Vertex {

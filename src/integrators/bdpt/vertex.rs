@@ -117,7 +117,14 @@ impl Vertex {
     /// (for a surface vertex, the same point as [`SurfaceInteraction::spawn_origin`] of its hit record).
     #[inline]
     pub fn spawn_origin(&self, d: Vec3) -> Vec3 {
-        crate::math::offset_ray_origin(self.p, if d.dot(self.ng) >= 0.0 { self.ng } else { -self.ng })
+        crate::math::offset_ray_origin(
+            self.p,
+            if d.dot(self.ng) >= 0.0 {
+                self.ng
+            } else {
+                -self.ng
+            },
+        )
     }
 
     /// Converts a solid-angle density of leaving this vertex toward `next` into an area density at `next`:
