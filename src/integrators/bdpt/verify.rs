@@ -169,3 +169,37 @@ pub fn max_density_error(scene: &Scene, path: &[Vertex], mode: TransportMode) ->
     }
     worst
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::bsdf::{Bsdf, Diffuse, SurfaceBsdf};
+    use crate::math::{Frame, Rgb};
+    use glam::Vec3;
+
+    /// `reoriented` rebuilds a surface vertex's BSDF for a new `wo` from the stored (possibly flipped) one
+    /// instead of from the hit record: for a two-sided material that must equal the BSDF built from the
+    /// hit record's own frame, from either side and whichever side the stored one was flipped to.
+    #[test]
+    fn reorienting_a_stored_bsdf_equals_building_it_from_the_hit_record() {
+        let ng = Vec3::new(0.3, 0.2, 1.0).normalize();
+        let frame = Frame::from_normal(ng);
+        let bsdf = Bsdf::Diffuse(Diffuse {
+            albedo: Rgb::splat(0.5),
+        });
+        let above = Vec3::new(0.1, -0.4, 0.9).normalize();
+        let below = Vec3::new(-0.2, 0.3, -0.8).normalize();
+        assert!(above.dot(ng) > 0.0 && below.dot(ng) < 0.0);
+        for stored_wo in [above, below] {
+            let stored = SurfaceBsdf::new(bsdf, frame, ng, stored_wo, true);
+            for wo in [above, below] {
+                let fresh = SurfaceBsdf::new(bsdf, frame, ng, wo, true);
+                let re = SurfaceBsdf::new(stored.bsdf, stored.frame, stored.ng, wo, true);
+                assert_eq!(
+                    (re.frame.s, re.frame.t, re.frame.n, re.ng),
+                    (fresh.frame.s, fresh.frame.t, fresh.frame.n, fresh.ng),
+                    "stored from {stored_wo}, seen from {wo}"
+                );
+            }
+        }
+    }
+}
