@@ -164,7 +164,8 @@ impl MisPrefixes {
 /// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]`, with the resampled
 /// endpoint `sampled` (the lens point for t = 1, the next-event light point for s = 1) in place of
 /// `cam[0]` / `light[0]`. `pre` must hold the partial sums of exactly these subpaths for `heuristic`.
-/// Inlined into `bdpt::sample`'s loop over (s, t), its one caller in rendering (see [`super::connect::connect_into`]).
+/// Inlined into `bdpt::sample`'s loop over (s, t), its one caller in rendering (see
+/// [`super::connect::connect_into`]).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn weight(

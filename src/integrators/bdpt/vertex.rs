@@ -40,6 +40,9 @@ pub struct Vertex {
     pub wo: Vec3,
     /// Throughput of the subpath prefix ending here (for endpoints: 1 / their position density).
     pub beta: Rgb,
+    /// (For the light point that next-event estimation resamples for s = 1, `connect` stores p_D(z_0), the
+    /// density with which it was picked from the camera vertex, in area measure; 0 for a point light or
+    /// a light at infinity.)
     pub pdf_fwd: f32,
     pub pdf_rev: f32,
     /// A light at infinity (environment, directional): `ng` is minus the direction toward the light, and
