@@ -3,6 +3,7 @@
 //! c_{s,t} = f(x_{s−2} → x_{s−1} → y_{t−1}) G(x_{s−1} ↔ y_{t−1}) f(x_{s−1} → y_{t−1} → y_{t−2}).
 //! s = 0 reads the emission where the camera path landed; s = 1 resamples the light endpoint by next-event
 //! estimation; t = 1 resamples the lens point and splats to the pixel the light vertex projects to.
+use super::mis::next_event_area_density;
 use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
 use crate::integrators::direct;
@@ -19,7 +20,17 @@ pub struct Connection {
     pub raster: Option<Vec2>,
 }
 
+/// [`connect_into`]'s result: the endpoint it resampled, if any, is in its `endpoint` argument.
+#[derive(Clone, Copy, Debug)]
+pub struct Joined {
+    pub c: Rgb,
+    /// s = 1 or t = 1: `endpoint` holds the resampled light point or lens point.
+    pub resampled: bool,
+    pub raster: Option<Vec2>,
+}
+
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
+/// (The renderer calls [`connect_into`], which leaves the resampled endpoint in a buffer of the caller's.)
 pub fn connect(
     scene: &Scene,
     light: &[Vertex],
@@ -29,20 +40,45 @@ pub fn connect(
     sampler: &mut Sampler,
     rays: &mut u64,
 ) -> Option<Connection> {
+    let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
+    let j = connect_into(scene, light, cam, s, t, sampler, rays, &mut endpoint)?;
+    Some(Connection {
+        c: j.c,
+        sampled: j.resampled.then_some(endpoint),
+        raster: j.raster,
+    })
+}
+
+/// Connects strategy (s, t) as [`connect`] does, writing the resampled endpoint (s = 1 or t = 1) to
+/// `endpoint` instead of returning it, so that no vertex is moved through the return value. Inlined into
+/// its callers' loops over (s, t): as a call it cost 3 % of a BDPT sample's instructions (callgrind,
+/// benches/README.md), mostly spilling and restoring registers around it.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn connect_into(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    rays: &mut u64,
+    endpoint: &mut Vertex,
+) -> Option<Joined> {
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
         let le = match &b.kind {
-            VertexKind::Surface { si, .. } => scene.lights[si.light? as usize].le(si.ng, b.wo),
+            VertexKind::Surface { light, .. } => scene.lights[(*light)? as usize].le(b.ng, b.wo),
             VertexKind::Light { light } if b.infinite => {
                 scene.lights[*light as usize].radiance_from(b.w_env())
             }
             _ => return None,
         };
         let c = b.beta * le;
-        return (c != Rgb::ZERO).then_some(Connection {
+        return (c != Rgb::ZERO).then_some(Joined {
             c,
-            sampled: None,
+            resampled: false,
             raster: None,
         });
     }
@@ -70,15 +106,18 @@ pub fn connect(
         }
         // W_e / p_ω(lens seen from a) = W_e · cos_lens · A_lens / d²
         let c = a.beta * f_a * a.abs_cos(cs.wi) * (cs.importance / cs.pdf);
-        let lens = Vertex::camera(
+        if c == Rgb::ZERO {
+            return None;
+        }
+        *endpoint = Vertex::camera(
             cs.p_lens,
             scene.camera.frame.n,
             Rgb::splat(scene.camera.lens_area()),
             1.0 / scene.camera.lens_area(),
         );
-        return (c != Rgb::ZERO).then_some(Connection {
+        return Some(Joined {
             c,
-            sampled: Some(lens),
+            resampled: true,
             raster: Some(cs.raster),
         });
     }
@@ -98,14 +137,25 @@ pub fn connect(
             return None;
         }
         let c = b.beta * f_b * b.abs_cos(ds.ls.wi) * ds.ls.li / ds.pdf();
-        let x0 = if scene.lights[ds.light as usize].is_infinite() {
+        if c == Rgb::ZERO {
+            return None;
+        }
+        let light = &scene.lights[ds.light as usize];
+        *endpoint = if light.is_infinite() {
             Vertex::infinite_light(ds.light, ds.ls.p, ds.ls.wi, Rgb::ZERO, 0.0)
         } else {
-            Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0)
+            let mut x0 = Vertex::light(ds.light, ds.ls.p, ds.ls.n, Rgb::ZERO, 0.0);
+            // its forward density: how next-event estimation from b picked it, in area measure (the MIS
+            // weight's p_D(z_0), which it need not evaluate again); left 0 for point lights, whose
+            // p_D is their position density
+            if !light.is_delta_position() {
+                x0.pdf_fwd = next_event_area_density(ds.pmf, ds.ls.pdf, &x0, b);
+            }
+            x0
         };
-        return (c != Rgb::ZERO).then_some(Connection {
+        return Some(Joined {
             c,
-            sampled: Some(x0),
+            resampled: true,
             raster: None,
         });
     }
@@ -137,9 +187,9 @@ pub fn connect(
     if !scene.visible(a.p, a.ng, b.p, b.ng) {
         return None;
     }
-    Some(Connection {
+    Some(Joined {
         c,
-        sampled: None,
+        resampled: false,
         raster: None,
     })
 }

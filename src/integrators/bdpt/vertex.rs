@@ -20,10 +20,13 @@ pub enum VertexKind {
     Camera,
     /// A point on a light (area or point), index into `scene.lights`.
     Light { light: u32 },
-    /// A scattering point; `light` if the surface also emits.
+    /// A scattering point: its BSDF, the shape hit, and `light` if the surface also emits. Only what the
+    /// connections and weights read is kept of the hit record (position and geometric normal are the
+    /// vertex's own `p` and `ng`), so that a vertex stays small to copy.
     Surface {
-        si: SurfaceInteraction,
         bsdf: SurfaceBsdf,
+        shape: u32,
+        light: Option<u32>,
     },
 }
 
@@ -37,6 +40,9 @@ pub struct Vertex {
     pub wo: Vec3,
     /// Throughput of the subpath prefix ending here (for endpoints: 1 / their position density).
     pub beta: Rgb,
+    /// (For the light point that next-event estimation resamples for s = 1, `connect` stores p_D(z_0), the
+    /// density with which it was picked from the camera vertex, in area measure; 0 for a point light or
+    /// a light at infinity.)
     pub pdf_fwd: f32,
     pub pdf_rev: f32,
     /// A light at infinity (environment, directional): `ng` is minus the direction toward the light, and
@@ -92,9 +98,13 @@ impl Vertex {
         -self.ng
     }
 
-    pub fn surface(si: SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
+    pub fn surface(si: &SurfaceInteraction, bsdf: SurfaceBsdf, wo: Vec3, beta: Rgb) -> Self {
         Vertex {
-            kind: VertexKind::Surface { si, bsdf },
+            kind: VertexKind::Surface {
+                bsdf,
+                shape: si.shape,
+                light: si.light,
+            },
             p: si.p,
             ng: si.ng,
             wo,
@@ -104,6 +114,20 @@ impl Vertex {
             infinite: false,
             delta: false,
         }
+    }
+
+    /// The origin of a ray leaving this vertex in direction `d`, offset off the surface on `d`'s side
+    /// (for a surface vertex, the same point as [`SurfaceInteraction::spawn_origin`] of its hit record).
+    #[inline]
+    pub fn spawn_origin(&self, d: Vec3) -> Vec3 {
+        crate::math::offset_ray_origin(
+            self.p,
+            if d.dot(self.ng) >= 0.0 {
+                self.ng
+            } else {
+                -self.ng
+            },
+        )
     }
 
     /// Converts a solid-angle density of leaving this vertex toward `next` into an area density at `next`:
@@ -182,7 +206,7 @@ impl Vertex {
     pub fn light_index(&self) -> Option<u32> {
         match &self.kind {
             VertexKind::Light { light } => Some(*light),
-            VertexKind::Surface { si, .. } => si.light,
+            VertexKind::Surface { light, .. } => *light,
             VertexKind::Camera => None,
         }
     }
@@ -209,11 +233,12 @@ pub fn light_emission_density(scene: &Scene, z0: &Vertex, z1: &Vertex) -> f32 {
 mod tests {
     use super::*;
 
-    /// Vertices are copied into subpath buffers and out of connections on every sample: keep one within
-    /// four 64-byte cache lines (240 bytes when written: a 180-byte kind holding the hit record and the BSDF).
+    /// Vertices are copied into subpath buffers on every sample: keep one within three 64-byte cache lines
+    /// (168 bytes when written: a 108-byte kind holding the BSDF, the shape and the light index; 240 bytes
+    /// while the kind held the whole hit record).
     #[test]
-    fn vertex_fits_four_cache_lines() {
+    fn vertex_fits_three_cache_lines() {
         let size = std::mem::size_of::<Vertex>();
-        assert!(size <= 256, "Vertex grew to {size} bytes");
+        assert!(size <= 192, "Vertex grew to {size} bytes");
     }
 }
