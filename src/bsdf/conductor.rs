@@ -47,6 +47,7 @@ impl Conductor {
             f: self.reflectance * self.fresnel.eval(wo.z) / wi.z,
             pdf: 1.0,
             delta: true,
+            eta: 1.0,
         })
     }
 }

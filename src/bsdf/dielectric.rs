@@ -32,6 +32,7 @@ impl Dielectric {
                 f: self.reflectance * (f / wi.z.abs()),
                 pdf: f,
                 delta: true,
+                eta: 1.0,
             });
         }
         let wi = super::microfacet::refract(wo, Vec3::Z, eta_rel, cos_t);
@@ -47,6 +48,7 @@ impl Dielectric {
             f: ft,
             pdf: 1.0 - f,
             delta: true,
+            eta: eta_rel,
         })
     }
 }
@@ -85,6 +87,7 @@ impl ThinDielectric {
                 f: self.reflectance * (r / c),
                 pdf: r,
                 delta: true,
+                eta: 1.0,
             })
         } else {
             Some(BsdfSample {
@@ -92,6 +95,7 @@ impl ThinDielectric {
                 f: self.transmittance * ((1.0 - r) / c),
                 pdf: 1.0 - r,
                 delta: true,
+                eta: 1.0,
             })
         }
     }

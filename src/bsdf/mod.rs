@@ -44,6 +44,11 @@ pub struct BsdfSample {
     pub f: Rgb,
     pub pdf: f32,
     pub delta: bool,
+    /// η_t / η_i across the interface if `wi` was sampled by refraction, else 1 (reflection, thin slabs,
+    /// BSDFs that do not refract): in radiance transport such an `f` carries the factor 1/η² (Veach 1997,
+    /// §5.2). pbrt-v4's `BSDFSample::eta` and Mitsuba 3's `BSDFSample3f::eta`; walks use it to play
+    /// Russian roulette on the throughput without that factor ([`crate::integrators::roulette`]).
+    pub eta: f32,
 }
 
 impl BsdfSample {
@@ -56,7 +61,14 @@ impl BsdfSample {
             f,
             pdf,
             delta: false,
+            eta: 1.0,
         })
+    }
+
+    /// The same sample with [`Self::eta`] set (a refraction).
+    #[inline]
+    pub fn refracted(self, eta: f32) -> Self {
+        BsdfSample { eta, ..self }
     }
 }
 
@@ -171,6 +183,8 @@ pub struct SurfaceSample {
     pub delta: bool,
     /// f · |cos θ_i (shading)| / pdf: the factor the path throughput gains.
     pub weight: Rgb,
+    /// η_t / η_i of a refraction, else 1 ([`BsdfSample::eta`]).
+    pub eta: f32,
 }
 
 impl SurfaceBsdf {
@@ -326,6 +340,7 @@ impl SurfaceBsdf {
             pdf_rev,
             delta: s.delta,
             weight: f * s.wi.z.abs() / s.pdf,
+            eta: s.eta,
         })
     }
 

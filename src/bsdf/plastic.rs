@@ -67,6 +67,7 @@ impl Plastic {
                 f: self.specular * (f / wo.z),
                 pdf: ps,
                 delta: true,
+                eta: 1.0,
             });
         }
         let wi = square_to_cosine_hemisphere(u);

@@ -96,19 +96,21 @@ impl RoughDielectric {
         }
         let m = self.ggx.sample_visible(wo, u);
         let (r, cos_t, etap) = fresnel::dielectric(wo.dot(m), self.eta);
-        let wi = if u_lobe < r {
+        if u_lobe < r {
             let wi = reflect(wo, m);
             if wi.z * wo.z <= 0.0 {
                 return None;
             }
-            wi
+            BsdfSample::non_delta(wi, self.eval(wo, wi, mode), self.pdf(wo, wi, mode))
         } else {
             let wi = refract(wo, m, etap, cos_t);
             if wi.z * wo.z >= 0.0 {
                 return None;
             }
-            wi
-        };
-        BsdfSample::non_delta(wi, self.eval(wo, wi, mode), self.pdf(wo, wi, mode))
+            // the relative index `eval` divides radiance by (that of `half`: by the side of wo)
+            let eta = if wo.z > 0.0 { self.eta } else { 1.0 / self.eta };
+            BsdfSample::non_delta(wi, self.eval(wo, wi, mode), self.pdf(wo, wi, mode))
+                .map(|s| s.refracted(eta))
+        }
     }
 }

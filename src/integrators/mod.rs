@@ -14,6 +14,7 @@ pub mod direct;
 pub mod light_tracer;
 pub mod path;
 pub mod probe;
+pub mod roulette;
 
 pub use aux::{AuxImages, AuxRequest};
 

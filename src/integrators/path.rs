@@ -1,6 +1,7 @@
 //! Unidirectional path tracing (Kajiya 1986) with next-event estimation; the two ways of reaching an emitter
 //! at each vertex (BSDF sampling, light sampling) are combined by MIS (Veach 1997, §9.2). In BDPT terms it
 //! uses the strategies s = 0 and s = 1 only.
+use super::roulette::{self, EtaScale};
 use super::{direct, IntegratorSettings, ThreadState};
 use crate::bsdf::TransportMode;
 use crate::math::{Ray, Rgb};
@@ -38,6 +39,8 @@ pub fn li(
     let mis = settings.mis;
     let mut l = Rgb::ZERO;
     let mut beta = Rgb::ONE;
+    // η² of the refractions so far, for the roulette (see [`roulette`])
+    let mut eta_scale = EtaScale::ONE;
     // density (solid angle) of the last BSDF sample and whether it was a delta lobe; the camera ray counts as
     // delta: only BSDF sampling can see an emitter directly.
     let mut prev_pdf = 0.0f32;
@@ -140,6 +143,7 @@ pub fn li(
             break;
         };
         beta *= bs.weight;
+        eta_scale = eta_scale.after(bs.eta, TransportMode::Radiance);
         ts.trace(|| {
             format!(
                 "  bsdf sample wi={:.4} pdf {:.5e} delta {} weight {:.5}",
@@ -150,7 +154,7 @@ pub fn li(
         prev_delta = bs.delta;
         prev_p = si.p;
         if segments >= settings.rr_depth {
-            let q = beta.max_element().min(0.95);
+            let q = roulette::survival_probability(beta, eta_scale);
             if sampler.next_1d() >= q {
                 break;
             }

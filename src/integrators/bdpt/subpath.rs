@@ -3,6 +3,7 @@
 //! importance (the adjoint BSDF is sampled, with Veach's shading-normal factor applied by [`SurfaceBsdf`]).
 use super::vertex::{Vertex, DELTA_DENSITY};
 use crate::bsdf::TransportMode;
+use crate::integrators::roulette::{self, EtaScale};
 use crate::integrators::ThreadState;
 use crate::math::{Ray, Rgb};
 use crate::sampling::Sampler;
@@ -30,6 +31,8 @@ pub fn random_walk(
     let mut pdf_fwd = pdf_dir;
     let mut fwd_is_delta = false;
     let mut bounces = 0u32;
+    // η² of the refractions so far (radiance walks only), for the roulette (see [`roulette`])
+    let mut eta_scale = EtaScale::ONE;
     loop {
         ts.rays += 1;
         let Some(si) = scene.intersect(&ray) else {
@@ -64,6 +67,7 @@ pub fn random_walk(
             break;
         };
         beta *= bs.weight;
+        eta_scale = eta_scale.after(bs.eta, mode);
         let n = path.len();
         // the density of the previous vertex seen from this one, for the reverse walk
         let rev = if bs.delta {
@@ -76,7 +80,7 @@ pub fn random_walk(
         pdf_fwd = bs.pdf;
         fwd_is_delta = bs.delta;
         if bounces >= rr_depth {
-            let q = beta.max_element().min(0.95);
+            let q = roulette::survival_probability(beta, eta_scale);
             if sampler.next_1d() >= q {
                 break;
             }
