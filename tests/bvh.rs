@@ -5,10 +5,13 @@
 //! triangle soups, meshes, spheres (below and above the 8 spheres where a BVH replaces the linear loop) and
 //! mixtures, near and far from the origin; and on surfaces closer together than obvhs's traversal epsilon,
 //! and for directions with negative zeros (two bugs these tests found). The distance must be bitwise equal
-//! (the routines are the same), the primitive one of those at that distance.
+//! (the routines are the same), the primitive one of those at that distance. Every check runs on every
+//! traversal kernel this CPU has (`Kernel::available`: the SSE2 baseline, and AVX2 where present).
 
 use glam::{Mat4, Vec2, Vec3};
-use veach::geometry::{intersect_triangle, Accel, Hit, Mesh, PrimitiveRef, Sphere, TriangleData};
+use veach::geometry::{
+    intersect_triangle, Accel, Hit, Kernel, Mesh, PrimitiveRef, Sphere, TriangleData,
+};
 use veach::math::{offset_ray_origin, Ray, Transform};
 use veach::sampling::Sampler;
 
@@ -81,11 +84,34 @@ fn closest(hits: &[BruteHit]) -> Option<f32> {
     hits.iter().map(|h| h.t).min_by(|a, b| a.total_cmp(b))
 }
 
-/// Compares the accelerated queries with brute force for one ray; returns whether it hit. closest_hit must
+/// The structure over `s` once per kernel this CPU can run.
+fn accels(s: &Scene) -> Vec<Accel> {
+    let kernels = Kernel::available();
+    assert!(kernels.contains(&Kernel::Baseline));
+    kernels
+        .into_iter()
+        .map(|k| Accel::with_kernel(&s.meshes, &s.spheres, k))
+        .collect()
+}
+
+/// [`check_one`] for every structure of `accels` (one per kernel); returns whether the ray hit.
+fn check_ray(s: &Scene, accels: &[Accel], ray: &Ray, what: &str) -> bool {
+    let hits = brute_hits(s, ray);
+    for accel in accels {
+        check_one(
+            &hits,
+            accel,
+            ray,
+            &format!("{what} ({:?} kernel)", accel.kernel()),
+        );
+    }
+    !hits.is_empty()
+}
+
+/// Compares the accelerated queries with brute force's `hits` for one ray. closest_hit must
 /// return a primitive that brute force hits at exactly that t, with no closer hit (ties on exactly equal t
 /// may name any primitive there); only hits in a face plane of their box (see [`BruteHit`]) may be skipped.
-fn check_ray(s: &Scene, accel: &Accel, ray: &Ray, what: &str) -> bool {
-    let hits = brute_hits(s, ray);
+fn check_one(hits: &[BruteHit], accel: &Accel, ray: &Ray, what: &str) {
     let firm: Vec<BruteHit> = hits.iter().copied().filter(|h| !h.in_face_plane).collect();
     let list = || {
         hits.iter()
@@ -137,7 +163,6 @@ fn check_ray(s: &Scene, accel: &Accel, ray: &Ray, what: &str) -> bool {
         "{what}: ray {ray:?}: any_hit {any} but brute force has hits {:?}",
         list()
     );
-    !hits.is_empty()
 }
 
 fn rand_in(r: &mut Sampler, lo: Vec3, hi: Vec3) -> Vec3 {
@@ -186,10 +211,10 @@ const AXES: [Vec3; 6] = [
 
 /// Tests `n` rays of each kind on a scene; asserts a good share of them hit, so the test means something.
 fn check_scene(s: &Scene, n: usize, seed: u64, what: &str) {
-    let accel = Accel::new(&s.meshes, &s.spheres);
+    let accel = accels(s);
     let ntri: usize = s.meshes.iter().map(|m| m.indices.len()).sum();
-    assert_eq!(accel.triangle_count(), ntri);
-    let b = accel.bounds();
+    assert_eq!(accel[0].triangle_count(), ntri);
+    let b = accel[0].bounds();
     let (c, rad) = b.bounding_sphere();
     let pad = Vec3::splat(0.25 * rad);
     let mut r = Sampler::new(seed, 0, 0, 0);
@@ -394,7 +419,7 @@ fn surfaces_closer_than_obvhs_epsilon_are_found() {
         meshes: vec![plate(0.0), plate(5e-5)],
         spheres: vec![],
     };
-    let accel = Accel::new(&s.meshes, &s.spheres);
+    let accel = accels(&s);
     let mut r = Sampler::new(20, 0, 0, 0);
     for i in 0..2000 {
         let o = Vec3::new(
@@ -417,7 +442,7 @@ fn surfaces_closer_than_obvhs_epsilon_are_found() {
         meshes: vec![cube],
         spheres: vec![],
     };
-    let accel = Accel::new(&s.meshes, &s.spheres);
+    let accel = accels(&s);
     for i in 0..2000 {
         let o = rand_in(&mut r, Vec3::splat(-9e-4), Vec3::splat(9e-4));
         let ray = Ray::new(o, rand_dir(&mut r), f32::INFINITY);
@@ -440,7 +465,7 @@ fn directions_with_negative_zero_components_are_traced() {
         )],
         spheres: vec![],
     };
-    let accel = Accel::new(&s.meshes, &s.spheres);
+    let accel = accels(&s);
     for d in [
         -Vec3::Z,
         Vec3::new(-0.0, 0.6, -0.8),
@@ -452,4 +477,28 @@ fn directions_with_negative_zero_components_are_traced() {
             "the ray along {d} must hit the plate"
         );
     }
+}
+
+#[test]
+fn the_fastest_available_kernel_is_chosen() {
+    // Accel::new takes Kernel::best: AVX2 where the CPU has it (unless VEACH_BVH_KERNEL=baseline)
+    let s = Scene {
+        meshes: vec![Mesh::cube()],
+        spheres: vec![],
+    };
+    let forced = std::env::var_os("VEACH_BVH_KERNEL").is_some_and(|v| v == "baseline");
+    let expected = if Kernel::Avx2.is_available() && !forced {
+        Kernel::Avx2
+    } else {
+        Kernel::Baseline
+    };
+    assert_eq!(Accel::new(&s.meshes, &s.spheres).kernel(), expected);
+    #[cfg(target_arch = "x86_64")]
+    assert_eq!(
+        Kernel::Avx2.is_available(),
+        is_x86_feature_detected!("avx2")
+            && is_x86_feature_detected!("fma")
+            && is_x86_feature_detected!("bmi2")
+            && is_x86_feature_detected!("lzcnt")
+    );
 }

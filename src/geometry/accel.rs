@@ -2,7 +2,7 @@
 //! walked by veach's own traversal ([`super::cwbvh`]), analytic spheres in an obvhs BVH2 over their bounds.
 //! Primitive slots are reordered once into the BVH's `primitive_indices` order so the traversal closure
 //! indexes triangle data directly.
-use super::cwbvh::{self, StackEntry, TraversalRay, Visit};
+use super::cwbvh::{self, BaselineTest, Kernel, NodeTest, StackEntry, TraversalRay, Visit};
 use super::{intersect_triangle, Bounds3, Mesh, Sphere, TriangleData};
 use crate::math::Ray;
 use glam::{Vec3, Vec3A};
@@ -34,6 +34,8 @@ pub struct Accel {
     bvh: Option<CwBvh>,
     /// Depth of `bvh`, the traversal stack it needs.
     bvh_depth: usize,
+    /// The node test the triangle BVH's traversal uses (available on this CPU: checked when built).
+    kernel: Kernel,
     spheres: Vec<Sphere>,
     sphere_ids: Vec<u32>,
     sphere_bvh: Option<Bvh2>,
@@ -44,7 +46,19 @@ pub struct Accel {
 const SPHERE_BVH_THRESHOLD: usize = 8;
 
 impl Accel {
+    /// The structure over `meshes` and `spheres`, traversed with the fastest kernel this CPU has
+    /// ([`Kernel::best`]).
     pub fn new(meshes: &[Mesh], spheres: &[Sphere]) -> Self {
+        Self::with_kernel(meshes, spheres, Kernel::best())
+    }
+
+    /// The structure over `meshes` and `spheres`, traversed with `kernel` (for tests and benchmarks that
+    /// compare kernels). Panics if this CPU cannot run `kernel` ([`Kernel::is_available`]).
+    pub fn with_kernel(meshes: &[Mesh], spheres: &[Sphere], kernel: Kernel) -> Self {
+        assert!(
+            kernel.is_available(),
+            "BVH kernel {kernel:?} needs CPU features this machine lacks"
+        );
         let mut tris = Vec::new();
         let mut tri_ref = Vec::new();
         let mut bvh_tris = Vec::new();
@@ -114,6 +128,7 @@ impl Accel {
             tri_ref,
             bvh,
             bvh_depth,
+            kernel,
             spheres: spheres_sorted,
             sphere_ids,
             sphere_bvh,
@@ -140,9 +155,38 @@ impl Accel {
         self.tris.len()
     }
 
+    /// The kernel the traversal uses.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
     /// The nearest intersection with t in (0, ray.t_max).
     #[inline]
     pub fn closest_hit(&self, ray: &Ray) -> Option<Hit> {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 {
+            // SAFETY: `kernel` is `Avx2` only if the CPU has its features (checked in `with_kernel`).
+            return unsafe { self.closest_hit_avx2(ray) };
+        }
+        self.closest_hit_with(BaselineTest, ray)
+    }
+
+    /// [`Self::closest_hit`] compiled for AVX2 CPUs, with the AVX2 node test.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn closest_hit_avx2(&self, ray: &Ray) -> Option<Hit> {
+        self.closest_hit_with(cwbvh::Avx2Test::new(), ray)
+    }
+
+    /// [`Self::any_hit`] compiled for AVX2 CPUs, with the AVX2 node test.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn any_hit_avx2(&self, ray: &Ray) -> bool {
+        self.any_hit_with(cwbvh::Avx2Test::new(), ray)
+    }
+
+    #[inline(always)]
+    fn closest_hit_with<K: NodeTest>(&self, kernel: K, ray: &Ray) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         let mut t_max = ray.t_max;
         if let Some(bvh) = &self.bvh {
@@ -151,24 +195,15 @@ impl Accel {
             // The last hit accepted is the closest: the traversal passes the shortened t_max on.
             let mut found = None;
             self.with_stack(|stack| {
-                cwbvh::traverse(
-                    bvh,
-                    &r,
-                    t_max,
-                    stack,
-                    |slot, t_max| match intersect_triangle(
-                        &tris[slot as usize],
-                        ray.o,
-                        ray.d,
-                        t_max,
-                    ) {
+                cwbvh::traverse(kernel, bvh, &r, t_max, stack, |slot, t_max| {
+                    match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
                         Some((t, b1, b2)) => {
                             found = Some((slot, t, b1, b2));
                             Visit::Continue(t)
                         }
                         None => Visit::Continue(t_max),
-                    },
-                )
+                    }
+                })
             });
             if let Some((slot, t, b1, b2)) = found {
                 let (mesh, tri) = self.tri_ref[slot as usize];
@@ -218,6 +253,16 @@ impl Accel {
     /// first hit found.
     #[inline]
     pub fn any_hit(&self, ray: &Ray) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        if self.kernel == Kernel::Avx2 {
+            // SAFETY: as in `closest_hit`.
+            return unsafe { self.any_hit_avx2(ray) };
+        }
+        self.any_hit_with(BaselineTest, ray)
+    }
+
+    #[inline(always)]
+    fn any_hit_with<K: NodeTest>(&self, kernel: K, ray: &Ray) -> bool {
         for s in self.spheres.iter().take(if self.sphere_bvh.is_some() {
             0
         } else {
@@ -242,21 +287,12 @@ impl Accel {
             let r = TraversalRay::new(ray.o, ray.d);
             let tris = &self.tris;
             return self.with_stack(|stack| {
-                cwbvh::traverse(
-                    bvh,
-                    &r,
-                    ray.t_max,
-                    stack,
-                    |slot, t_max| match intersect_triangle(
-                        &tris[slot as usize],
-                        ray.o,
-                        ray.d,
-                        t_max,
-                    ) {
+                cwbvh::traverse(kernel, bvh, &r, ray.t_max, stack, |slot, t_max| {
+                    match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
                         Some(_) => Visit::Stop,
                         None => Visit::Continue(t_max),
-                    },
-                )
+                    }
+                })
             });
         }
         false

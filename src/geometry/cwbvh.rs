@@ -182,6 +182,152 @@ fn intersect_node(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
     hits
 }
 
+/// [`intersect_node`] with AVX2: the eight children in one 256-bit register, so each plane set is one
+/// widening load (`vpmovzxbd`), one conversion and a multiply and an add, and the hit mask is assembled
+/// without a loop: every child's bits are shifted by its own index (`vpsllvd`), masked by the slab test and
+/// OR-reduced. The arithmetic and the operand order of every `max`/`min` are those of the SSE2 version (a
+/// multiply and an add, not a fused multiply-add), so both give bitwise the same masks.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn intersect_node_avx2(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+    use std::arch::x86_64::*;
+    let e = node.compute_extent();
+    let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
+    let b = (node.p - r.o) * r.inv_d;
+    // Eight bytes widened to eight 32-bit lanes.
+    let widen = |x: u64| _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(x as i64));
+    let t = |q: &[u8; 8], a: f32, b: f32| {
+        let q = _mm256_cvtepi32_ps(widen(u64::from_le_bytes(*q)));
+        _mm256_add_ps(_mm256_mul_ps(q, _mm256_set1_ps(a)), _mm256_set1_ps(b))
+    };
+    let (nx, fx) = near_far(r.neg[0], &node.child_min_x, &node.child_max_x);
+    let (ny, fy) = near_far(r.neg[1], &node.child_min_y, &node.child_max_y);
+    let (nz, fz) = near_far(r.neg[2], &node.child_min_z, &node.child_max_z);
+    let enter = _mm256_max_ps(
+        _mm256_max_ps(t(nx, a.x, b.x), t(ny, a.y, b.y)),
+        _mm256_max_ps(t(nz, a.z, b.z), _mm256_setzero_ps()),
+    );
+    let leave = _mm256_min_ps(
+        _mm256_min_ps(t(fx, a.x, b.x), t(fy, a.y, b.y)),
+        _mm256_min_ps(t(fz, a.z, b.z), _mm256_set1_ps(t_max)),
+    );
+    let entered = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, leave));
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(r.oct_inv4);
+    let h = _mm256_and_si256(
+        _mm256_sllv_epi32(widen(child_bits8), widen(bit_index8)),
+        entered,
+    );
+    let h = _mm_or_si128(_mm256_castsi256_si128(h), _mm256_extracti128_si256::<1>(h));
+    let h = _mm_or_si128(h, _mm_shuffle_epi32::<0b01_00_11_10>(h));
+    let h = _mm_or_si128(h, _mm_shuffle_epi32::<0b10_11_00_01>(h));
+    _mm_cvtsi128_si32(h) as u32
+}
+
+/// Which node test and bit-counting the traversal uses, chosen once per [`super::Accel`] at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// The baseline: SSE2 on x86-64 (part of every x86-64 CPU), a scalar loop on other targets.
+    Baseline,
+    /// AVX2, on x86-64 CPUs that have it, with FMA, BMI1/2, LZCNT and POPCNT (x86-64-v3 less F16C and MOVBE:
+    /// every CPU with AVX2 has the others; `lzcnt`/`popcnt` shorten the traversal loop's bit scans). The
+    /// functions compiled for it say `#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]`, the
+    /// features [`Kernel::is_available`] checks.
+    Avx2,
+}
+
+impl Kernel {
+    /// Whether this CPU can run the kernel.
+    pub fn is_available(self) -> bool {
+        match self {
+            Kernel::Baseline => true,
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2 => {
+                is_x86_feature_detected!("avx2")
+                    && is_x86_feature_detected!("fma")
+                    && is_x86_feature_detected!("bmi1")
+                    && is_x86_feature_detected!("bmi2")
+                    && is_x86_feature_detected!("lzcnt")
+                    && is_x86_feature_detected!("popcnt")
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            Kernel::Avx2 => false,
+        }
+    }
+
+    /// Every kernel this CPU can run (for tests that compare them).
+    pub fn available() -> Vec<Kernel> {
+        [Kernel::Baseline, Kernel::Avx2]
+            .into_iter()
+            .filter(|k| k.is_available())
+            .collect()
+    }
+
+    /// The fastest kernel this CPU can run, unless the environment variable `VEACH_BVH_KERNEL=baseline`
+    /// asks for the baseline (to compare the two in a whole render).
+    pub fn best() -> Kernel {
+        if std::env::var_os("VEACH_BVH_KERNEL").is_some_and(|v| v == "baseline") {
+            return Kernel::Baseline;
+        }
+        if Kernel::Avx2.is_available() {
+            Kernel::Avx2
+        } else {
+            Kernel::Baseline
+        }
+    }
+}
+
+/// A node test, and a count of set bits in a byte, as [`traverse`] uses them. Implemented by zero-sized
+/// tokens; a token's existence proves the CPU has what its methods need.
+pub trait NodeTest: Copy {
+    fn intersect_node(self, node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32;
+    fn count_ones8(self, x: u8) -> u32;
+}
+
+/// The baseline kernel (always available).
+#[derive(Clone, Copy)]
+pub struct BaselineTest;
+
+impl NodeTest for BaselineTest {
+    #[inline(always)]
+    fn intersect_node(self, node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+        intersect_node(node, r, t_max)
+    }
+    #[inline(always)]
+    fn count_ones8(self, x: u8) -> u32 {
+        u32::from(POPCOUNT8[x as usize])
+    }
+}
+
+/// The AVX2 kernel: only made by [`Avx2Test::new`] inside a function compiled with the features of
+/// [`Kernel::Avx2`], so its methods run on a CPU with those features.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+pub struct Avx2Test(());
+
+#[cfg(target_arch = "x86_64")]
+impl Avx2Test {
+    /// The token, which only a function compiled with the AVX2 features (and so only called on a CPU that
+    /// has them) can make.
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    #[inline]
+    pub fn new() -> Self {
+        Avx2Test(())
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+impl NodeTest for Avx2Test {
+    #[inline(always)]
+    fn intersect_node(self, node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
+        // SAFETY: an `Avx2Test` exists only where the CPU has AVX2 (see `Avx2Test::new`).
+        unsafe { intersect_node_avx2(node, r, t_max) }
+    }
+    #[inline(always)]
+    fn count_ones8(self, x: u8) -> u32 {
+        x.count_ones()
+    }
+}
+
 /// What the primitive callback tells the traversal.
 pub enum Visit {
     /// Keep going with this (possibly shortened) segment end.
@@ -221,7 +367,8 @@ pub const STACK_SIZE: usize = 32;
 /// (an index into `bvh.primitive_indices`) in an entered leaf. `stack` needs [`depth`]`(bvh)` entries.
 /// Returns true if a callback stopped the walk.
 #[inline(always)]
-pub fn traverse(
+pub fn traverse<K: NodeTest>(
+    kernel: K,
     bvh: &CwBvh,
     r: &TraversalRay,
     mut t_max: f32,
@@ -257,9 +404,9 @@ pub fn traverse(
             // node's inner children are counted below the slot (the low byte of the mask is its imask).
             let slot = (bit - 24) ^ (r.oct_inv4 & 0xff);
             let below = (hits & !(u32::MAX << slot)) as u8;
-            let child = group.0 + u32::from(POPCOUNT8[below as usize]);
+            let child = group.0 + kernel.count_ones8(below);
             let node = &bvh.nodes[child as usize];
-            let h = intersect_node(node, r, t_max);
+            let h = kernel.intersect_node(node, r, t_max);
             group = (node.child_base_idx, (h & 0xff00_0000) | node.imask as u32);
             prims = (node.primitive_base_idx, h & 0x00ff_ffff);
         } else {

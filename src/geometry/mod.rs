@@ -7,6 +7,7 @@ mod mesh;
 mod sphere;
 
 pub use accel::{Accel, Hit, PrimitiveRef};
+pub use cwbvh::Kernel;
 pub use interaction::SurfaceInteraction;
 pub use mesh::{intersect_triangle, Mesh, TriangleData};
 pub use sphere::Sphere;
