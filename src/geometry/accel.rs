@@ -136,14 +136,20 @@ impl Accel {
         }
     }
 
-    /// Runs `f` with a traversal stack deep enough for the triangle BVH: on the call stack unless the tree
-    /// is deeper than [`cwbvh::STACK_SIZE`].
+    /// A traversal stack deep enough for the triangle BVH: `local` (on the caller's stack) unless the tree is
+    /// deeper than [`cwbvh::STACK_SIZE`], then `heap`, allocated here. (Not a closure taking the stack: the
+    /// traversal must be compiled inside the AVX2 functions to inline their node test.)
     #[inline(always)]
-    fn with_stack<R>(&self, f: impl FnOnce(&mut [StackEntry]) -> R) -> R {
+    fn stack<'a>(
+        &self,
+        local: &'a mut [StackEntry; cwbvh::STACK_SIZE],
+        heap: &'a mut Vec<StackEntry>,
+    ) -> &'a mut [StackEntry] {
         if self.bvh_depth <= cwbvh::STACK_SIZE {
-            f(&mut [(0, 0); cwbvh::STACK_SIZE])
+            local
         } else {
-            f(&mut vec![(0, 0); self.bvh_depth])
+            *heap = vec![(0, 0); self.bvh_depth];
+            heap
         }
     }
 
@@ -194,17 +200,22 @@ impl Accel {
             let tris = &self.tris;
             // The last hit accepted is the closest: the traversal passes the shortened t_max on.
             let mut found = None;
-            self.with_stack(|stack| {
-                cwbvh::traverse(kernel, bvh, &r, t_max, stack, |slot, t_max| {
-                    match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
-                        Some((t, b1, b2)) => {
-                            found = Some((slot, t, b1, b2));
-                            Visit::Continue(t)
-                        }
-                        None => Visit::Continue(t_max),
+            let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
+            let stack = self.stack(&mut local, &mut heap);
+            cwbvh::traverse(
+                kernel,
+                bvh,
+                &r,
+                t_max,
+                stack,
+                |slot, t_max| match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
+                    Some((t, b1, b2)) => {
+                        found = Some((slot, t, b1, b2));
+                        Visit::Continue(t)
                     }
-                })
-            });
+                    None => Visit::Continue(t_max),
+                },
+            );
             if let Some((slot, t, b1, b2)) = found {
                 let (mesh, tri) = self.tri_ref[slot as usize];
                 t_max = t;
@@ -286,13 +297,13 @@ impl Accel {
         if let Some(bvh) = &self.bvh {
             let r = TraversalRay::new(ray.o, ray.d);
             let tris = &self.tris;
-            return self.with_stack(|stack| {
-                cwbvh::traverse(kernel, bvh, &r, ray.t_max, stack, |slot, t_max| {
-                    match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
-                        Some(_) => Visit::Stop,
-                        None => Visit::Continue(t_max),
-                    }
-                })
+            let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
+            let stack = self.stack(&mut local, &mut heap);
+            return cwbvh::traverse(kernel, bvh, &r, ray.t_max, stack, |slot, t_max| {
+                match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
+                    Some(_) => Visit::Stop,
+                    None => Visit::Continue(t_max),
+                }
             });
         }
         false

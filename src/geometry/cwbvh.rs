@@ -182,41 +182,94 @@ fn intersect_node(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
     hits
 }
 
-/// [`intersect_node`] with AVX2: the eight children in one 256-bit register, so each plane set is one
-/// widening load (`vpmovzxbd`), one conversion and a multiply and an add, and the hit mask is assembled
-/// without a loop: every child's bits are shifted by its own index (`vpsllvd`), masked by the slab test and
-/// OR-reduced. The arithmetic and the operand order of every `max`/`min` are those of the SSE2 version (a
-/// multiply and an add, not a fused multiply-add), so both give bitwise the same masks.
+// The AVX2 node test loads the node's fields by offset; these are obvhs's `repr(C)` layout.
+#[cfg(target_arch = "x86_64")]
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<CwBvhNode>() == 80);
+    assert!(offset_of!(CwBvhNode, p) == 0 && offset_of!(CwBvhNode, e) == 12);
+    assert!(offset_of!(CwBvhNode, child_meta) == 24);
+    assert!(offset_of!(CwBvhNode, child_min_x) == 32 && offset_of!(CwBvhNode, child_max_x) == 40);
+    assert!(offset_of!(CwBvhNode, child_min_y) == 48 && offset_of!(CwBvhNode, child_max_y) == 56);
+    assert!(offset_of!(CwBvhNode, child_min_z) == 64 && offset_of!(CwBvhNode, child_max_z) == 72);
+};
+
+/// [`intersect_node`] with AVX2: the eight children in one 256-bit register. Each axis's 16 plane bytes
+/// (min, max) are one load, ordered (near, far) by a byte shuffle that follows the direction's sign, and
+/// widened to floats eight at a time; the node's origin and scale are transformed by the ray in one 4-wide
+/// multiply; the hit mask is built without a loop from the eight `child_meta` bytes (obvhs's
+/// `get_child_and_index_bits`, lane by lane): every child's bits shifted by its own index (`vpsllvd`),
+/// masked by the slab test and OR-reduced. The arithmetic and the operand order of every `max`/`min` are
+/// those of the SSE2 version (a multiply and an add, not a fused multiply-add), so both give bitwise the
+/// same masks.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 fn intersect_node_avx2(node: &CwBvhNode, r: &TraversalRay, t_max: f32) -> u32 {
     use std::arch::x86_64::*;
-    let e = node.compute_extent();
-    let a = Vec3::new(e.x, e.y, e.z) * r.inv_d;
-    let b = (node.p - r.o) * r.inv_d;
-    // Eight bytes widened to eight 32-bit lanes.
-    let widen = |x: u64| _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(x as i64));
-    let t = |q: &[u8; 8], a: f32, b: f32| {
-        let q = _mm256_cvtepi32_ps(widen(u64::from_le_bytes(*q)));
-        _mm256_add_ps(_mm256_mul_ps(q, _mm256_set1_ps(a)), _mm256_set1_ps(b))
+    let base = (node as *const CwBvhNode).cast::<u8>();
+    // SAFETY: every load reads 8 or 16 bytes inside the 80-byte node (layout asserted above).
+    let (head, meta, x, y, z) = unsafe {
+        let at = |offset: usize| base.add(offset).cast::<__m128i>();
+        (
+            _mm_loadu_si128(at(0)),
+            _mm_loadl_epi64(at(24)),
+            _mm_loadu_si128(at(32)),
+            _mm_loadu_si128(at(48)),
+            _mm_loadu_si128(at(64)),
+        )
     };
-    let (nx, fx) = near_far(r.neg[0], &node.child_min_x, &node.child_max_x);
-    let (ny, fy) = near_far(r.neg[1], &node.child_min_y, &node.child_max_y);
-    let (nz, fz) = near_far(r.neg[2], &node.child_min_z, &node.child_max_z);
+    let inv_d = _mm_setr_ps(r.inv_d.x, r.inv_d.y, r.inv_d.z, 0.0);
+    // The scale 2^e of each axis: its exponent byte (node bytes 12..15) shifted into a float's exponent.
+    let e_bytes = _mm_setr_epi8(
+        12, -1, -1, -1, 13, -1, -1, -1, 14, -1, -1, -1, -1, -1, -1, -1,
+    );
+    let extent = _mm_castsi128_ps(_mm_slli_epi32::<23>(_mm_shuffle_epi8(head, e_bytes)));
+    let a = _mm_mul_ps(extent, inv_d);
+    let origin = _mm_setr_ps(r.o.x, r.o.y, r.o.z, 0.0);
+    let b = _mm_mul_ps(_mm_sub_ps(_mm_castsi128_ps(head), origin), inv_d);
+    let lane = |v: __m128, i: i32| {
+        _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v), _mm256_set1_epi32(i))
+    };
+    // (entry, exit) distances of one axis: the plane bytes swapped to (max, min) for a negative direction.
+    let axis = |planes: __m128i, neg: bool, i: i32| {
+        let order = _mm_setr_epi8(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let s = _mm_shuffle_epi8(planes, _mm_xor_si128(order, _mm_set1_epi8(8 * neg as i8)));
+        let (a, b) = (lane(a, i), lane(b, i));
+        let t = |q: __m128i| {
+            _mm256_add_ps(
+                _mm256_mul_ps(_mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(q)), a),
+                b,
+            )
+        };
+        (t(s), t(_mm_unpackhi_epi64(s, s)))
+    };
+    let (nx, fx) = axis(x, r.neg[0], 0);
+    let (ny, fy) = axis(y, r.neg[1], 1);
+    let (nz, fz) = axis(z, r.neg[2], 2);
     let enter = _mm256_max_ps(
-        _mm256_max_ps(t(nx, a.x, b.x), t(ny, a.y, b.y)),
-        _mm256_max_ps(t(nz, a.z, b.z), _mm256_setzero_ps()),
+        _mm256_max_ps(nx, ny),
+        _mm256_max_ps(nz, _mm256_setzero_ps()),
     );
     let leave = _mm256_min_ps(
-        _mm256_min_ps(t(fx, a.x, b.x), t(fy, a.y, b.y)),
-        _mm256_min_ps(t(fz, a.z, b.z), _mm256_set1_ps(t_max)),
+        _mm256_min_ps(fx, fy),
+        _mm256_min_ps(fz, _mm256_set1_ps(t_max)),
     );
     let entered = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(enter, leave));
-    let (child_bits8, bit_index8) = node.get_child_and_index_bits(r.oct_inv4);
-    let h = _mm256_and_si256(
-        _mm256_sllv_epi32(widen(child_bits8), widen(bit_index8)),
-        entered,
+    // Per child (Ylitie et al. §3.1, obvhs's `child_meta`): an inner child (bits 3 and 4 set) contributes one
+    // bit at its slot permuted by the octant, a leaf its unary primitive count at its primitive offset.
+    let meta = _mm256_cvtepu8_epi32(meta);
+    let inner = _mm256_cmpeq_epi32(
+        _mm256_and_si256(meta, _mm256_set1_epi32(0x18)),
+        _mm256_set1_epi32(0x18),
     );
+    let octant = _mm256_set1_epi32((r.oct_inv4 & 0xff) as i32);
+    let index = _mm256_and_si256(
+        _mm256_xor_si256(meta, _mm256_and_si256(inner, octant)),
+        _mm256_set1_epi32(0x1f),
+    );
+    let bits = _mm256_srli_epi32::<5>(meta);
+    let h = _mm256_and_si256(_mm256_sllv_epi32(bits, index), entered);
     let h = _mm_or_si128(_mm256_castsi256_si128(h), _mm256_extracti128_si256::<1>(h));
     let h = _mm_or_si128(h, _mm_shuffle_epi32::<0b01_00_11_10>(h));
     let h = _mm_or_si128(h, _mm_shuffle_epi32::<0b10_11_00_01>(h));
