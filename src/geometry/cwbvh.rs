@@ -474,3 +474,89 @@ pub fn traverse<K: NodeTest>(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::{triangle::Triangle, BvhBuildParams};
+    use std::time::Duration;
+
+    /// A CWBVH over `n` random triangles of a small linear congruential generator, and that generator.
+    fn random_bvh(n: usize) -> (CwBvh, impl FnMut() -> f32) {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let mut p = || Vec3::new(next(), next(), next()) * 20.0 - 10.0;
+        let tris: Vec<Triangle> = (0..n)
+            .map(|_| {
+                let c = p();
+                Triangle {
+                    v0: c.into(),
+                    v1: (c + 0.1 * p()).into(),
+                    v2: (c + 0.1 * p()).into(),
+                }
+            })
+            .collect();
+        let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::ZERO,
+        );
+        (bvh, next)
+    }
+
+    /// The hit masks of every node for `rays` with the AVX2 kernel, compiled for it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+    fn avx2_masks(bvh: &CwBvh, rays: &[(TraversalRay, f32)]) -> Vec<u32> {
+        let k = Avx2Test::new();
+        let mut out = Vec::new();
+        for (r, t_max) in rays {
+            out.extend(bvh.nodes.iter().map(|n| k.intersect_node(n, r, *t_max)));
+        }
+        out
+    }
+
+    #[test]
+    fn avx2_node_test_gives_the_baseline_masks() {
+        if !Kernel::Avx2.is_available() {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let (bvh, mut next) = random_bvh(3000);
+        assert!(bvh.nodes.len() > 100);
+        let mut rays = Vec::new();
+        for i in 0..300 {
+            let o = Vec3::new(next(), next(), next()) * 24.0 - 12.0;
+            let mut d = Vec3::new(next(), next(), next()) * 2.0 - 1.0;
+            // every octant, and zero / negative-zero components
+            match i % 5 {
+                0 => d.x = 0.0,
+                1 => d.y = -0.0,
+                _ => {}
+            }
+            let t_max = [f32::INFINITY, 3.0 * next(), 0.0][i % 3];
+            rays.push((TraversalRay::new(o, d), t_max));
+        }
+        let base: Vec<u32> = rays
+            .iter()
+            .flat_map(|(r, t_max)| {
+                bvh.nodes
+                    .iter()
+                    .map(|n| BaselineTest.intersect_node(n, r, *t_max))
+            })
+            .collect();
+        // SAFETY: the CPU has the features (checked above).
+        let avx2 = unsafe { avx2_masks(&bvh, &rays) };
+        assert_eq!(base.len(), avx2.len());
+        let differ = base.iter().zip(&avx2).filter(|(a, b)| a != b).count();
+        assert_eq!(differ, 0, "{differ} of {} node masks differ", base.len());
+        // the comparison means something only if masks are mixed: some nodes entered, some not
+        let entered = base.iter().filter(|&&m| m != 0).count();
+        assert!(entered > base.len() / 100 && entered < base.len() / 2, "{entered}");
+    }
+}

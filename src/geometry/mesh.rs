@@ -21,6 +21,10 @@ pub struct TriangleData {
 
 /// Möller–Trumbore ray/triangle intersection. Returns (t, b1, b2) with t in (0, t_max): the hit point is
 /// (1 − b1 − b2) v0 + b1 v1 + b2 v2.
+///
+/// A determinant of 0, ±∞ or NaN needs no test of its own: for 0 (and subnormals whose inverse overflows)
+/// b1 = (s·p)/det is ±∞ or NaN, which fails the range test; for NaN every later value is NaN; for ±∞ the
+/// inverse is ±0, so t is ±0 or NaN and fails t > 0.
 #[inline(always)]
 pub fn intersect_triangle(
     tri: &TriangleData,
@@ -30,10 +34,6 @@ pub fn intersect_triangle(
 ) -> Option<(f32, f32, f32)> {
     let p = d.cross(tri.e2);
     let det = tri.e1.dot(p);
-    // det == 0 or not finite (NaN fails both comparisons): two float compares rather than bit tests.
-    if !(det.abs() > 0.0 && det.abs() < f32::INFINITY) {
-        return None;
-    }
     let inv = 1.0 / det;
     let s = o - tri.v0;
     let b1 = s.dot(p) * inv;
@@ -283,5 +283,33 @@ mod tests {
         assert!((t - 1.0).abs() < 1e-6 && (b1 - 0.25).abs() < 1e-6 && (b2 - 0.25).abs() < 1e-6);
         assert!(intersect_triangle(&tri, Vec3::new(0.75, 0.75, 1.0), -Vec3::Z, 10.0).is_none());
         assert!(intersect_triangle(&tri, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 0.5).is_none());
+    }
+
+    #[test]
+    fn zero_infinite_and_nan_determinants_miss() {
+        let tri = TriangleData {
+            v0: Vec3::ZERO,
+            e1: Vec3::X,
+            e2: Vec3::Y,
+        };
+        // a ray in the triangle's plane (det = 0), through the triangle and from its vertex
+        for o in [Vec3::new(-1.0, 0.25, 0.0), Vec3::ZERO, Vec3::new(0.2, 0.2, 0.0)] {
+            assert!(intersect_triangle(&tri, o, Vec3::X, f32::INFINITY).is_none());
+        }
+        // an infinite edge makes det infinite; NaN coordinates make it NaN
+        let inf = TriangleData {
+            e1: Vec3::new(f32::INFINITY, 0.0, 0.0),
+            ..tri
+        };
+        let nan = TriangleData {
+            v0: Vec3::new(f32::NAN, 0.0, 0.0),
+            e2: Vec3::new(0.0, f32::NAN, 0.0),
+            ..tri
+        };
+        for t in [inf, nan] {
+            for o in [Vec3::new(0.25, 0.25, 1.0), Vec3::new(0.0, 0.0, 1.0)] {
+                assert!(intersect_triangle(&t, o, -Vec3::Z, f32::INFINITY).is_none());
+            }
+        }
     }
 }
