@@ -19,6 +19,9 @@
 //! results (hit count and sum of distances, which two correct builds must agree on). The set `offset`
 //! times only `offset_ray_origin` on the occlusion rays' origins, the shadow-ray set-up outside the BVH. Under callgrind,
 //! `--collect-atstart=no --toggle-collect='bvh::driver_*'` counts only the ray kernels.
+//!
+//! Both modes use the traversal kernel `Accel::new` picks (AVX2 where the CPU has it); `VEACH_BVH_KERNEL=baseline`
+//! forces the SSE2 baseline (the driver prints which kernel ran).
 #[macro_use]
 mod common;
 
@@ -212,6 +215,7 @@ fn driver(kinds: &str) {
     let mesh = bumpy_sphere();
     let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
     let b = accel.bounds();
+    println!("kernel: {:?}", accel.kernel());
     for kind in kinds.split(',') {
         let rays = match kind {
             "camera" => camera_rays(),
@@ -252,9 +256,10 @@ fn bench_bvh<M: Measurement>(c: &mut Criterion<M>) {
     let build = t0.elapsed();
     let b = accel.bounds();
     eprintln!(
-        "bvh: {} triangles, CWBVH built in {:.2} s; bounds {:?} .. {:?}",
+        "bvh: {} triangles, CWBVH built in {:.2} s, {:?} kernel; bounds {:?} .. {:?}",
         accel.triangle_count(),
         build.as_secs_f64(),
+        accel.kernel(),
         b.min,
         b.max
     );

@@ -557,6 +557,9 @@ mod tests {
         assert_eq!(differ, 0, "{differ} of {} node masks differ", base.len());
         // the comparison means something only if masks are mixed: some nodes entered, some not
         let entered = base.iter().filter(|&&m| m != 0).count();
-        assert!(entered > base.len() / 100 && entered < base.len() / 2, "{entered}");
+        assert!(
+            entered > base.len() / 100 && entered < base.len() / 2,
+            "{entered}"
+        );
     }
 }

@@ -293,7 +293,11 @@ mod tests {
             e2: Vec3::Y,
         };
         // a ray in the triangle's plane (det = 0), through the triangle and from its vertex
-        for o in [Vec3::new(-1.0, 0.25, 0.0), Vec3::ZERO, Vec3::new(0.2, 0.2, 0.0)] {
+        for o in [
+            Vec3::new(-1.0, 0.25, 0.0),
+            Vec3::ZERO,
+            Vec3::new(0.2, 0.2, 0.0),
+        ] {
             assert!(intersect_triangle(&tri, o, Vec3::X, f32::INFINITY).is_none());
         }
         // an infinite edge makes det infinite; NaN coordinates make it NaN
