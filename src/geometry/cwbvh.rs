@@ -6,7 +6,9 @@
 //! planes). What differs from obvhs's own loop:
 //!
 //! - the eight quantized planes of a plane set are widened to floats with three SSE2 instructions
-//!   (x86-64's baseline; a scalar loop elsewhere), where obvhs converts the bytes one by one;
+//!   (x86-64's baseline; a scalar loop elsewhere), where obvhs converts the bytes one by one; on CPUs with
+//!   AVX2 (detected at run time, [`Kernel`]) all eight children are tested in one 256-bit register and the
+//!   hit mask is assembled without a loop, with bitwise the same result;
 //! - the slab test clamps entry distances at 0 (the ray origin), not at obvhs's absolute 1e-4, so boxes a
 //!   ray leaves within 1e-4 of its origin are still entered, at any scene scale (obvhs needed the scene
 //!   scaled by 2²⁰ for that);
@@ -501,10 +503,11 @@ mod tests {
                 }
             })
             .collect();
+        let mut build_time = Duration::ZERO;
         let bvh = obvhs::cwbvh::builder::build_cwbvh_from_tris(
             &tris,
             BvhBuildParams::medium_build(),
-            &mut Duration::ZERO,
+            &mut build_time,
         );
         (bvh, next)
     }
