@@ -477,7 +477,8 @@ pub fn traverse<K: NodeTest>(
     }
 }
 
-#[cfg(test)]
+// The tests compare the AVX2 kernel with the baseline: x86-64 only.
+#[cfg(all(test, target_arch = "x86_64"))]
 mod tests {
     use super::*;
     use obvhs::{triangle::Triangle, BvhBuildParams};
@@ -513,7 +514,6 @@ mod tests {
     }
 
     /// The hit masks of every node for `rays` with the AVX2 kernel, compiled for it.
-    #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
     fn avx2_masks(bvh: &CwBvh, rays: &[(TraversalRay, f32)]) -> Vec<u32> {
         let k = Avx2Test::new();
