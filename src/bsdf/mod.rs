@@ -147,6 +147,17 @@ pub struct SurfaceBsdf {
     pub ng: Vec3,
 }
 
+/// Two directions at a surface point, in world space and in the shading frame, checked for light leaks:
+/// made by [`SurfaceBsdf::pair`] for evaluating f and the density of one pair without repeating the change
+/// of frame.
+#[derive(Clone, Copy, Debug)]
+pub struct DirectionPair {
+    wo: Vec3,
+    wi: Vec3,
+    wo_l: Vec3,
+    wi_l: Vec3,
+}
+
 /// A sampled direction in world space, with the reverse density for BDPT.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceSample {
@@ -179,7 +190,7 @@ impl SurfaceBsdf {
 
     /// Veach's correction for the adjoint BSDF with shading normals (thesis §5.3, eq. 5.18): in importance
     /// transport the throughput gains |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|). One in radiance transport.
-    #[inline]
+    #[inline(always)]
     pub fn shading_normal_correction(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
         match mode {
             TransportMode::Radiance => 1.0,
@@ -208,6 +219,27 @@ impl SurfaceBsdf {
             return None;
         }
         Some((wo_l, wi_l))
+    }
+
+    /// The pair (wo, wi) prepared for [`Self::eval_pair`] and [`Self::pdf_pair`], which then share its change
+    /// to the local frame; None where [`Self::eval`] and [`Self::pdf`] are zero for it (a pair that would
+    /// leak light).
+    #[inline]
+    pub fn pair(&self, wo: Vec3, wi: Vec3) -> Option<DirectionPair> {
+        let (wo_l, wi_l) = self.local_pair(wo, wi)?;
+        Some(DirectionPair { wo, wi, wo_l, wi_l })
+    }
+
+    /// [`Self::eval`] of a prepared pair.
+    #[inline]
+    pub fn eval_pair(&self, p: &DirectionPair, mode: TransportMode) -> Rgb {
+        self.bsdf.eval(p.wo_l, p.wi_l, mode) * self.shading_normal_correction(p.wo, p.wi, mode)
+    }
+
+    /// The forward density of [`Self::pdf`] (wi given wo) of a prepared pair.
+    #[inline]
+    pub fn pdf_pair(&self, p: &DirectionPair, mode: TransportMode) -> f32 {
+        self.bsdf.pdf(p.wo_l, p.wi_l, mode)
     }
 
     /// f_s(wo, wi) in world space, without the cosine, with the adjoint correction in importance transport.
@@ -242,6 +274,30 @@ impl SurfaceBsdf {
         u: Vec2,
         mode: TransportMode,
     ) -> Option<SurfaceSample> {
+        self.sample_with::<true>(wo, u_lobe, u, mode)
+    }
+
+    /// [`Self::sample`] without the reverse density, for walks that never need it (the path tracer): the
+    /// sample is the same, but `pdf_rev` is NaN, so that a use by mistake shows as rejected samples.
+    #[inline]
+    pub fn sample_forward(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<SurfaceSample> {
+        self.sample_with::<false>(wo, u_lobe, u, mode)
+    }
+
+    #[inline(always)]
+    fn sample_with<const REVERSE: bool>(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<SurfaceSample> {
         let wo_l = self.frame.to_local(wo);
         if wo_l.z == 0.0 || wo.dot(self.ng) == 0.0 {
             return None;
@@ -256,7 +312,9 @@ impl SurfaceBsdf {
             return None;
         }
         let f = s.f * self.shading_normal_correction(wo, wi, mode);
-        let pdf_rev = if s.delta {
+        let pdf_rev = if !REVERSE {
+            f32::NAN
+        } else if s.delta {
             s.pdf
         } else {
             self.bsdf.pdf(s.wi, wo_l, mode.adjoint())

@@ -59,6 +59,7 @@ impl BdptBuffers {
 /// The MIS weight of (s, t), with the resampled endpoint (if any) standing for cam[0] (t = 1: the lens point)
 /// or light[0] (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
 /// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`.
+#[inline]
 pub fn weight_with_endpoint(
     scene: &Scene,
     settings: &IntegratorSettings,
@@ -154,27 +155,44 @@ pub fn sample(
         trace_subpath(ts, "light", &buf.light);
     }
     let record = ts.aux.enabled();
+    // the resampled endpoint of s = 1 and t = 1, overwritten by each connection that resamples one
+    let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
         // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
         // must not be skipped when emission sampling failed (e.g. drew a direction of zero radiance)
         let s_max = if t >= 2 {
-            buf.light.len().max(1)
+            // a camera vertex that scattered through a delta lobe joins nothing (`connect` would refuse
+            // every s ≥ 1 before drawing a sample): only its own emission (s = 0) remains
+            if buf.cam[t - 1].is_connectible() {
+                buf.light.len().max(1)
+            } else {
+                0
+            }
         } else {
             buf.light.len()
         };
-        for s in 0..=s_max {
+        // paths of k = s + t − 1 segments, 1 ≤ k ≤ max_depth; hide_emitters: none of one segment (the
+        // camera sees an emitter directly)
+        let k_min: usize = if settings.hide_emitters { 2 } else { 1 };
+        let s_min = (k_min + 1).saturating_sub(t);
+        let s_max = s_max.min((max_depth as usize + 1).saturating_sub(t));
+        for s in s_min..=s_max {
             let k = s + t - 1;
-            // hide_emitters: no path of one segment (the camera sees an emitter directly)
-            if k < 1 || k > max_depth as usize || (k == 1 && settings.hide_emitters) {
-                continue;
-            }
-            let Some(conn) =
-                connect::connect(scene, &buf.light, &buf.cam, s, t, sampler, &mut ts.rays)
-            else {
+            let Some(conn) = connect::connect_into(
+                scene,
+                &buf.light,
+                &buf.cam,
+                s,
+                t,
+                sampler,
+                &mut ts.rays,
+                &mut endpoint,
+            ) else {
                 continue;
             };
-            let w = weight_with_endpoint(scene, settings, &buf, s, t, conn.sampled.as_ref());
+            let sampled = conn.resampled.then_some(&endpoint);
+            let w = weight_with_endpoint(scene, settings, &buf, s, t, sampled);
             let c = conn.c * w;
             ts.trace(|| {
                 let to = conn
@@ -220,7 +238,7 @@ fn trace_subpath(ts: &mut ThreadState, name: &str, path: &[Vertex]) {
                 "light {light}{}",
                 if v.infinite { " (at infinity)" } else { "" }
             ),
-            vertex::VertexKind::Surface { si, .. } => format!("surface of shape {}", si.shape),
+            vertex::VertexKind::Surface { shape, .. } => format!("surface of shape {shape}"),
         };
         ts.trace(|| {
             format!(
