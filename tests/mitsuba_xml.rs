@@ -1321,3 +1321,108 @@ fn ply_shapes_match_the_json_ply_shape() {
     assert_same_scene(&a, &b, "ply");
     assert!(a.meshes[0].normals.is_some());
 }
+
+/// A gallery scene's XML or JSON file at `res` × `res`.
+fn gallery(name: &str, ext: &str, res: u32) -> Scene {
+    let (mut s, _) = veach::scene_file::load(Path::new(&format!("scenes/{name}.{ext}"))).unwrap();
+    s.camera = s.camera.with_resolution(res, res).unwrap();
+    s
+}
+
+/// The unit geometric normal (p1 − p0) × (p2 − p0) of every triangle of mesh shape `i`.
+fn triangle_normals(s: &Scene, i: usize) -> Vec<Vec3> {
+    let ShapeGeometry::Mesh(m) = s.shapes[i].geometry else {
+        panic!("shape {i} is not a mesh")
+    };
+    let m = &s.meshes[m as usize];
+    m.indices
+        .iter()
+        .map(|t| {
+            let p = t.map(|k| m.positions[k as usize]);
+            (p[1] - p[0]).cross(p[2] - p[0]).normalize()
+        })
+        .collect()
+}
+
+#[test]
+fn cornell_caustic_renders_the_same_from_both_formats() {
+    let (x, j) = (
+        gallery("cornell-caustic", "xml", 24),
+        gallery("cornell-caustic", "json", 24),
+    );
+    assert_same_scene(&x, &j, "cornell caustic");
+    assert_eq!(x.defaults.spp, j.defaults.spp);
+    assert_eq!(x.defaults.max_depth, 16);
+    assert_eq!(x.defaults.max_depth, j.defaults.max_depth);
+    assert_eq!(x.defaults.rr_depth, j.defaults.rr_depth);
+    assert_eq!(x.defaults.seed, j.defaults.seed);
+    assert!(!x.defaults.hide_emitters && !j.defaults.hide_emitters);
+    // the one documented difference: Mitsuba 3 has no BDPT, so the XML file's integrator is its path tracer
+    assert_eq!(
+        (
+            x.defaults.integrator.as_str(),
+            j.defaults.integrator.as_str()
+        ),
+        ("path", "bdpt")
+    );
+
+    // Orientation, worked out by hand from Mitsuba's rules: a `rectangle` has normal +z, and `to_world`
+    // turns it by the inverse transpose of the matrix's linear part; every matrix in the file has
+    // orthogonal columns (edge_u / 2, edge_v / 2, n), so its normal is the third column, n. The walls
+    // face into the box [-1, 1]³ and the light faces down; the spheres' normals point outward.
+    let inward = [
+        ("floor", Vec3::Y),
+        ("ceiling", Vec3::NEG_Y),
+        ("back wall", Vec3::Z),
+        ("left wall", Vec3::X),
+        ("right wall", Vec3::NEG_X),
+        ("ceiling light", Vec3::NEG_Y),
+    ];
+    for (i, (name, n)) in inward.iter().enumerate() {
+        assert_eq!(x.shapes[i].name, *name);
+        for (k, tn) in triangle_normals(&x, i).iter().enumerate() {
+            assert!(
+                close3(*tn, *n, 1e-6),
+                "{name}: triangle {k} faces {tn}, not {n}"
+            );
+        }
+    }
+    // one rectangle light, one-sided (Mitsuba's area emitters emit on the side of the normal), facing down
+    let emitting: Vec<usize> = (0..x.shapes.len())
+        .filter(|&i| x.shapes[i].emission.is_some())
+        .collect();
+    assert_eq!(emitting, vec![5]);
+    assert!(!x.shapes[5].emission.unwrap().two_sided);
+    assert_eq!(x.lights.len(), 1);
+    assert_eq!(light_kind(&x.lights[0]), "rectangle");
+    assert!(close3(light_normal(&x.lights[0]), Vec3::NEG_Y, 1e-6));
+    for (i, (c, r)) in [
+        (6, (Vec3::new(0.45, -0.7, 0.35), 0.3)),
+        (7, (Vec3::new(-0.42, -0.62, -0.35), 0.38)),
+    ] {
+        let ShapeGeometry::Sphere(k) = x.shapes[i].geometry else {
+            panic!("shape {i} is not a sphere")
+        };
+        let sp = &x.spheres[k as usize];
+        assert!(close3(sp.center, c, 1e-6) && close(sp.radius, r, 1e-6));
+        assert!(!sp.flip, "shape {i}: a sphere's normals point outward");
+    }
+
+    for kind in [
+        IntegratorKind::Path,
+        IntegratorKind::Light,
+        IntegratorKind::Bdpt,
+    ] {
+        // the scene's own depth and Russian roulette (refraction scales the throughput: the roulette's
+        // random decisions must see the same numbers too); one thread, as for the Cornell box
+        let mut st = settings(kind, 2, x.defaults.max_depth, 11);
+        st.integrator.rr_depth = x.defaults.rr_depth;
+        st.threads = 1;
+        let (a, b) = (
+            render(&x, &st).unwrap().film.image(),
+            render(&j, &st).unwrap().film.image(),
+        );
+        assert!(a.iter().any(|p| p.max_element() > 0.0));
+        assert_eq!(a, b, "{kind:?}: the images differ");
+    }
+}
