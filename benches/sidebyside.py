@@ -254,9 +254,7 @@ def table(header, rows):
 # ----------------------------------------------------------------------------------------------------------
 
 
-def main():
-    if len(sys.argv) == 3 and sys.argv[1] == "--mitsuba-worker":
-        return mitsuba_worker(json.loads(sys.argv[2]))
+def parse_args():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", default="scenes/cornell-caustic.xml")
     ap.add_argument("--budget", type=float, help="CPU-seconds per image (default 20), or wall seconds "
@@ -280,7 +278,33 @@ def main():
                     help="libLLVM for Mitsuba's llvm variant (default $DRJIT_LIBLLVM_PATH, else the one "
                     "benches/mitsuba/setup.sh unpacks)")
     ap.add_argument("--out", default=os.path.join(REPO, "target/sidebyside"))
-    args = ap.parse_args()
+    ap.add_argument("--rescore", action="store_true",
+                    help="render nothing: score the images and times of an earlier run in --out again "
+                    "(e.g. with another --reference or --window)")
+    return ap.parse_args()
+
+
+def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--mitsuba-worker":
+        return mitsuba_worker(json.loads(sys.argv[2]))
+    args = parse_args()
+    import mitsuba as mi
+
+    mi.set_variant("scalar_rgb")
+    if args.rescore:
+        with open(os.path.join(args.out, "sidebyside.json")) as f:
+            result = json.load(f)
+        names = list(result["noise"])
+        result.setdefault("cost_threads", sorted({int(k.split("/")[1][:-1]) for k in result["cost"]}))
+        images = {n: np.stack([read_exr(os.path.join(args.out, f"{n}-seed{k}.exr"))
+                               for k in range(1, result["seeds"] + 1)]) for n in names}
+        windows, window_doc = result["windows"], result["window_definitions"]
+        for w in args.window:
+            name, rect = w.split("=", 1)
+            windows[name] = [int(v) for v in rect.split(",")]
+            window_doc[name] = "given by --window"
+        result["rescored"] = " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:])
+        return score(result, images, args.reference, args.out)
 
     if args.quick:
         args.seeds = min(args.seeds, 3)
@@ -293,21 +317,16 @@ def main():
             sys.exit(f"sidebyside: unknown renderer {r!r} (known: {', '.join(RENDERERS)})")
     if args.seeds < 2:
         sys.exit("sidebyside: --seeds must be at least 2 (a variance across seeds)")
-    if any(r.startswith("mitsuba") for r in names):
-        if "llvm" in args.renderers and not os.path.exists(args.libllvm):
-            sys.exit(f"sidebyside: no libLLVM at {args.libllvm}: run benches/mitsuba/setup.sh")
+    if "mitsuba-llvm" in names and not os.path.exists(args.libllvm):
+        sys.exit(f"sidebyside: no libLLVM at {args.libllvm}: run benches/mitsuba/setup.sh")
     if any(r.startswith("veach") for r in names) and not os.path.exists(args.veach):
         sys.exit(f"sidebyside: no {args.veach}: run cargo build --release")
     cost_threads = sorted({int(t) for t in args.cost_threads.split(",")} | {args.threads})
     os.makedirs(args.out, exist_ok=True)
     work = tempfile.mkdtemp(prefix="sidebyside-")
 
-    import mitsuba as mi
-
-    mi.set_variant("scalar_rgb")
     scene0 = mi.load_file(args.scene, **dict(d.split("=", 1) for d in args.define))
-    film = scene0.sensors()[0].film()
-    width, height = (int(v) for v in film.size())
+    width, height = (int(v) for v in scene0.sensors()[0].film().size())
     depth_info = " ".join(str(scene0.integrator()).split())
     pixels = width * height
     scale = pixels / 65536.0
@@ -327,9 +346,6 @@ def main():
     print(f"sidebyside: {args.scene}, {width}x{height}, {started:%Y-%m-%d %H:%M} UTC, load {load_before}, "
           f"veach {commit}, mitsuba {mi.__version__}")
     print(f"  Mitsuba's integrator: {depth_info}")
-    for k, v in windows.items():
-        print(f"  window {k}: x {v[0]}..{v[2]}, y {v[1]}..{v[3]} ({(v[2] - v[0]) * (v[3] - v[1])} px): "
-              f"{window_doc[k]}")
 
     # ---- 1. cost ----
     cost = {}
@@ -353,7 +369,7 @@ def main():
                 c["jit_cpu"] = float(np.mean([r["warmup_cpu"] for r in runs])) - cpu_spp
                 c["jit_wall"] = float(np.mean([r["warmup_wall"] for r in runs])) - wall_spp
                 c["in_process_cpu_per_spp"] = b["render_cpu"] / b["spp"]
-            cost[(name, t)] = c
+            cost[f"{name}/{t}t"] = c
             print(f"  cost {name:>14} {t}t: spp {spp_a}+{spp_b}: {cpu_spp * 1e3:.1f} ms CPU/spp, "
                   f"{wall_spp * 1e3:.1f} ms wall/spp, {pixels / cpu_spp / 1e6:.3f} M paths/CPU-s, "
                   f"overhead {c['overhead_cpu']:.2f} CPU-s"
@@ -364,7 +380,7 @@ def main():
     noise, images = {}, {}
     shared_home = tempfile.mkdtemp(dir=work)  # one Dr.Jit kernel cache for all seeds: compiled once
     for name in names:
-        c = cost[(name, args.threads)]
+        c = cost[f"{name}/{args.threads}t"]
         spp = max(1, round(args.budget / c[per]))
         recs, imgs = [], []
         for k in range(1, args.seeds + 1):
@@ -379,14 +395,41 @@ def main():
         print(f"  noise {name:>14}: {args.seeds} seeds x {spp} spp, {noise[name]['cpu_mean']:.2f} CPU-s, "
               f"{noise[name]['wall_mean']:.2f} s wall each", flush=True)
 
-    if args.reference:
-        ref = read_exr(args.reference)
+    finished = datetime.datetime.now(datetime.timezone.utc)
+    result = {
+        "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:]),
+        "scene": args.scene, "resolution": [width, height], "mitsuba_integrator": depth_info,
+        "veach_commit": commit, "mitsuba_version": mi.__version__, "host": platform.node(),
+        "started_utc": started.isoformat(), "finished_utc": finished.isoformat(),
+        "load_before": load_before, "load_after": uptime(),
+        "budget": args.budget, "budget_clock": "wall" if args.wall else "cpu", "threads": args.threads,
+        "cost_threads": cost_threads, "seeds": args.seeds, "windows": windows,
+        "window_definitions": window_doc, "cost": cost, "noise": noise,
+    }
+    return score(result, images, args.reference, args.out)
+
+
+def score(result, images, reference, out_dir):
+    """Computes the metrics, prints the tables and ratios, and writes out_dir/sidebyside.json."""
+    names = list(result["noise"])
+    noise, cost, windows = result["noise"], result["cost"], result["windows"]
+    width, height = result["resolution"]
+    pixels, scale = width * height, width * height / 65536.0
+    cost_threads, threads, budget = result["cost_threads"], result["threads"], result["budget"]
+    wall_clock = result["budget_clock"] == "wall"
+    for k, v in windows.items():
+        print(f"  window {k}: x {v[0]}..{v[2]}, y {v[1]}..{v[3]} ({(v[2] - v[0]) * (v[3] - v[1])} px): "
+              f"{result['window_definitions'][k]}")
+
+    if reference:
+        ref = read_exr(reference)
         if ref.shape != (height, width, 3):
-            sys.exit(f"sidebyside: {args.reference} is {ref.shape[1]}x{ref.shape[0]}, the scene {width}x{height}")
-        ref_doc = f"--reference {args.reference}"
+            sys.exit(f"sidebyside: {reference} is {ref.shape[1]}x{ref.shape[0]}, the scene {width}x{height}")
+        ref_doc = f"--reference {reference}"
     else:
         ref = np.concatenate([images[n] for n in names]).mean(axis=0)
-        ref_doc = f"pooled mean of all {args.seeds * len(names)} images of {', '.join(names)}"
+        ref_doc = f"pooled mean of all {sum(len(images[n]) for n in names)} images of {', '.join(names)}"
+    result["reference"] = ref_doc
     for name in names:
         im = images[name]
         var = im.var(axis=0, ddof=1)
@@ -395,29 +438,29 @@ def main():
         m["relmse"] = {"whole": rel_mse(var, ref)}
         for w, rect in windows.items():
             m["relmse"][w] = rel_mse(var, ref, rect)
+        # the render's own time (less the process's fixed overhead measured in the cost runs), and the
+        # relMSE scaled to exactly the budget (relMSE goes as 1 / time): what the ratios compare
+        c = cost[f"{name}/{threads}t"]
+        spent = (m["wall_mean"] - c["overhead_wall"]) if wall_clock else (m["cpu_mean"] - c["overhead_cpu"])
+        m["render_time"] = spent
+        m["relmse_at_budget"] = {k: v * spent / budget for k, v in m["relmse"].items()}
         m["mean_radiance"] = float(mean.mean())
         m["mean_vs_reference"] = float(mean.mean() / ref.mean())
         m["block8_relmse_vs_reference"] = block_rel_mse(mean, ref)
-        # relMSE x cost: lower is better; equal-time relMSE is this divided by the budget
-        m["inefficiency"] = {k: v * m["cpu_mean"] for k, v in m["relmse"].items()}
 
-    finished = datetime.datetime.now(datetime.timezone.utc)
-    load_after = uptime()
-
-    # ---- report ----
     wn = ["whole"] + list(windows)
     rows = []
     for name in names:
         row = [name]
         for t in cost_threads:
-            c = cost[(name, t)]
+            c = cost[f"{name}/{t}t"]
             row += [f"{c['cpu_per_spp'] * 1e3:.1f}", f"{c['wall_per_spp'] * 1e3:.1f}",
                     f"{c['paths_per_cpu_s'] / 1e6:.3f}"]
         t1, t2 = cost_threads[0], cost_threads[-1]
         if t1 != t2:
-            row.append(f"{cost[(name, t1)]['wall_per_spp'] / cost[(name, t2)]['wall_per_spp']:.2f}")
-        c = cost[(name, args.threads)]
-        row.append(fmt(c.get("jit_cpu"), 3) if "jit_cpu" in c else "-")
+            row.append(f"{cost[f'{name}/{t1}t']['wall_per_spp'] / cost[f'{name}/{t2}t']['wall_per_spp']:.2f}")
+        c = cost[f"{name}/{threads}t"]
+        row.append(f"{c['jit_cpu']:.2f}" if "jit_cpu" in c else "-")
         row.append(f"{c['overhead_cpu']:.2f}")
         rows.append(row)
     header = ["renderer"]
@@ -428,14 +471,15 @@ def main():
     header += ["JIT CPU-s", "fixed CPU-s"]
     cost_table = table(header, rows)
 
-    budget_doc = f"{args.budget:g} {'wall-' if args.wall else 'CPU-'}s per image on {args.threads} thread(s)"
+    clock = "wall-" if wall_clock else "CPU-"
     rows = []
     for name in names:
         m = noise[name]
-        rows.append([name, m["spp"], f"{m['cpu_mean']:.2f}", f"{m['wall_mean']:.2f}"]
-                    + [fmt(m["relmse"][w]) for w in wn]
+        rows.append([name, m["spp"], f"{m['cpu_mean']:.2f}", f"{m['wall_mean']:.2f}", f"{m['render_time']:.2f}"]
+                    + [fmt(m["relmse"][w]) for w in wn] + [fmt(m["relmse_at_budget"][w]) for w in wn]
                     + [f"{m['mean_vs_reference']:.4f}", fmt(m["block8_relmse_vs_reference"], 3)])
-    noise_table = table(["renderer", "spp", "CPU-s", "wall s"] + [f"relMSE {w}" for w in wn]
+    noise_table = table(["renderer", "spp", "CPU-s", "wall s", f"render {clock}s"]
+                        + [f"relMSE {w}" for w in wn] + [f"at {budget:g} {clock}s: {w}" for w in wn]
                         + ["mean / ref", "8x8 relMSE vs ref"], rows)
 
     ratios = []
@@ -446,7 +490,10 @@ def main():
         ratios.append({"ratio": label, "value": a / b, "target": target})
 
     def rm(n, w):
-        return noise[n]["relmse"].get(w) if n in noise else None
+        return noise[n]["relmse_at_budget"].get(w) if n in noise else None
+
+    def cs(n, t, key):
+        return cost[f"{n}/{t}t"][key] if f"{n}/{t}t" in cost else None
 
     for w in ["whole", "caustic"]:
         if w == "whole" or w in windows:
@@ -459,53 +506,42 @@ def main():
               rm("mitsuba-llvm", "ceiling"))
         ratio("veach bdpt / veach path, relMSE ceiling", rm("veach-bdpt", "ceiling"), rm("veach-path", "ceiling"))
     for t in cost_threads:
-        if ("veach-path", t) in cost and ("mitsuba-llvm", t) in cost:
-            ratio(f"veach path / Mitsuba llvm path, camera paths per CPU-s, {t}t",
-                  cost[("veach-path", t)]["paths_per_cpu_s"], cost[("mitsuba-llvm", t)]["paths_per_cpu_s"], ">= 1")
-        if ("veach-bdpt", t) in cost:
-            ratio(f"veach bdpt CPU-s per spp / pbrt-v4 bdpt's 1.38, {t}t", cost[("veach-bdpt", t)]["cpu_per_spp"],
-                  PBRT_BDPT_CPU_PER_SPP * scale, "<= 0.29 (0.4 CPU-s/spp)")
-        if ("veach-bdpt", t) in cost and ("veach-path", t) in cost:
-            ratio(f"veach bdpt / veach path, CPU-s per spp, {t}t", cost[("veach-bdpt", t)]["cpu_per_spp"],
-                  cost[("veach-path", t)]["cpu_per_spp"], "<= 3")
+        ratio(f"veach path / Mitsuba llvm path, camera paths per CPU-s, {t}t",
+              cs("veach-path", t, "paths_per_cpu_s"), cs("mitsuba-llvm", t, "paths_per_cpu_s"), ">= 1")
+        ratio(f"veach bdpt CPU-s per spp / pbrt-v4 bdpt's {PBRT_BDPT_CPU_PER_SPP}, {t}t",
+              cs("veach-bdpt", t, "cpu_per_spp"), PBRT_BDPT_CPU_PER_SPP * scale, "<= 0.29 (0.4 CPU-s/spp)")
+        ratio(f"veach bdpt / veach path, CPU-s per spp, {t}t", cs("veach-bdpt", t, "cpu_per_spp"),
+              cs("veach-path", t, "cpu_per_spp"), "<= 3")
     for n in names:
-        if n in noise and "mitsuba-llvm" in noise:
-            for w in ["whole", "caustic"]:
-                if rm(n, w) is not None and w in ANCHOR_MITSUBA_LLVM:
-                    # the anchor is at 10 s on 2 threads (about 20 CPU-s); relMSE goes as 1 / time
-                    anchor = ANCHOR_MITSUBA_LLVM[w] * (10.0 if args.wall else 20.0) / args.budget
-                    ratio(f"{n} relMSE {w} / issue 8's Mitsuba llvm anchor {ANCHOR_MITSUBA_LLVM[w]} "
-                          "(scaled to the budget)", rm(n, w), anchor)
+        for w in ["whole", "caustic"]:
+            if rm(n, w) is not None and w in ANCHOR_MITSUBA_LLVM and w in ["whole"] + list(windows):
+                # the anchor is at 10 s on 2 threads (about 20 CPU-s); relMSE goes as 1 / time
+                anchor = ANCHOR_MITSUBA_LLVM[w] * (10.0 if wall_clock else 20.0) / budget
+                ratio(f"{n} relMSE {w} / issue 8's Mitsuba llvm anchor {ANCHOR_MITSUBA_LLVM[w]} "
+                      "(scaled to the budget)", rm(n, w), anchor)
     ratio_table = table(["ratio", "value", "target"],
                         [[r["ratio"], f"{r['value']:.3f}", r["target"] or ""] for r in ratios])
 
     print()
     print(f"Cost (marginal, per spp at {width}x{height}; JIT = first render of a process with an empty kernel "
-          f"cache, minus one spp; fixed = process start + load + JIT, at {args.threads}t):")
+          f"cache, minus one spp; fixed = process start + load + JIT, at {threads}t):")
     print(cost_table)
     print()
-    print(f"Equal time: {budget_doc}; {args.seeds} seeds each; reference = {ref_doc}:")
+    print(f"Equal time: {budget:g} {clock}s per image on {threads} thread(s); {result['seeds']} seeds each; "
+          f"reference = {ref_doc}; 'at {budget:g} {clock}s' = relMSE x render time / budget:")
     print(noise_table)
     print()
-    print("Ratios (issue 8's targets):")
+    print("Ratios (issue 8's targets; relMSE ratios at exactly the budget):")
     print(ratio_table)
-    print(f"\nload average {load_before} before, {load_after} after; {started:%H:%M:%S}-{finished:%H:%M:%S} UTC")
+    print(f"\nload average {result['load_before']} before, {result['load_after']} after; "
+          f"{result['started_utc'][11:19]}-{result['finished_utc'][11:19]} UTC")
 
-    result = {
-        "command": " ".join([os.path.basename(sys.argv[0])] + sys.argv[1:]),
-        "scene": args.scene, "resolution": [width, height], "mitsuba_integrator": depth_info,
-        "veach_commit": commit, "mitsuba_version": mi.__version__, "host": platform.node(),
-        "started_utc": started.isoformat(), "finished_utc": finished.isoformat(),
-        "load_before": load_before, "load_after": load_after,
-        "budget": args.budget, "budget_clock": "wall" if args.wall else "cpu", "threads": args.threads,
-        "seeds": args.seeds, "reference": ref_doc, "windows": windows, "window_definitions": window_doc,
-        "cost": {f"{n}/{t}t": c for (n, t), c in cost.items()}, "noise": noise, "ratios": ratios,
-        "tables": {"cost": cost_table, "noise": noise_table, "ratios": ratio_table},
-    }
-    path = os.path.join(args.out, "sidebyside.json")
+    result["ratios"] = ratios
+    result["tables"] = {"cost": cost_table, "noise": noise_table, "ratios": ratio_table}
+    path = os.path.join(out_dir, "sidebyside.json")
     with open(path, "w") as f:
         json.dump(result, f, indent=1)
-    print(f"wrote {path} and the images of every seed in {args.out}")
+    print(f"wrote {path}; the images of every seed are in {out_dir}")
     return 0
 
 
