@@ -20,7 +20,8 @@ Two measurements, in one run, one renderer process after the other:
    spp = round(budget / its marginal CPU-s per spp on --threads threads), measured in step 1. Default 20
    CPU-s = 10 s on 2 threads, the anchor of the issue. `--wall` makes the budget wall-clock seconds instead
    (true equal time, meaningful only on an idle machine). The reference is the mean of all seeds of all
-   renderers (default) or `--reference EXR`.
+   renderers (default) or `--reference EXR`. The ratios compare relMSE at exactly the budget: relMSE x (the
+   render's time - the fixed overhead of step 1) / budget, as relMSE goes as 1 / time.
 
 Windows are pixel rectangles [x0, x1) x [y0, y1) of the image (row 0 at the top). For
 scenes/cornell-caustic.xml (or --anchor-windows) they are derived from the scene's geometry at its
@@ -38,7 +39,7 @@ Setup (a fresh machine): `bash benches/mitsuba/setup.sh` (Mitsuba 3.9 from PyPI,
 unpacked under target/mitsuba/; see benches/README.md), then `cargo build --release`, then from the
 repository root:
 
-    python3 benches/sidebyside.py                        # the full run: about 12 min on 2 cores
+    python3 benches/sidebyside.py                        # the full run: ~7 min on 2 idle cores (27 at load 5-8)
     python3 benches/sidebyside.py --quick                # a smoke test: about 1 min
     python3 benches/sidebyside.py --renderers veach-bdpt,mitsuba-llvm --seeds 4 --budget 10 --out /tmp/sbs
 
