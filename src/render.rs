@@ -3,9 +3,8 @@
 //! whatever the thread count (each sample's random stream is keyed by seed, pixel and sample index; only
 //! the order of splat sums differs, within float rounding).
 use crate::film::Film;
-use crate::integrators::{sample_pixel, AuxImages, IntegratorSettings, ThreadState};
+use crate::integrators::{sample_pixel_keyed, AuxImages, IntegratorSettings, ThreadState};
 use crate::math::Rgb;
-use crate::sampling::Sampler;
 use crate::scene::Scene;
 use crate::stats::{BadSampleTable, BadSamples, Estimator};
 use anyhow::{anyhow, Result};
@@ -112,8 +111,8 @@ pub fn default_pass_spp(npix: u64, spp: u32, time_limited: bool) -> u32 {
 }
 
 /// Bytes the render will hold at once: the film's accumulators and one pass's buffers, one splat buffer per
-/// thread (splatting integrators), debug images per thread, the output images, and the scene's geometry and
-/// BVH. `threads` is the resolved count (not 0).
+/// thread (splatting integrators), debug images per thread, the output images, and the scene's geometry,
+/// BVH and flat triangles' shading frames. `threads` is the resolved count (not 0).
 pub fn estimate_memory(scene: &Scene, integrator: &IntegratorSettings, threads: usize) -> u64 {
     let npix = scene.camera.width as u64 * scene.camera.height as u64;
     let threads = threads as u64;
@@ -139,6 +138,11 @@ pub fn estimate_memory(scene: &Scene, integrator: &IntegratorSettings, threads: 
             .meshes
             .iter()
             .map(|m| m.positions.len() as u64 * 32)
+            .sum::<u64>()
+        + scene
+            .flat_frames
+            .iter()
+            .map(|f| (f.len() * std::mem::size_of::<crate::math::Frame>()) as u64)
             .sum::<u64>();
     npix.saturating_mul(per_pixel).saturating_add(geometry)
 }
@@ -286,21 +290,16 @@ pub fn render_into(
                     for (i, (s, c)) in sum.iter_mut().zip(count.iter_mut()).enumerate() {
                         let px = (i as u32) % w;
                         let py = y0 + (i as u32) / w;
-                        let pixel_index = py as u64 * w as u64 + px as u64;
                         for k in 0..pass_spp {
                             let sample_index = first + k as u64;
                             ts.current = (px, py, sample_index);
-                            let mut sampler =
-                                Sampler::new(settings.seed, pixel_index, sample_index, 0);
-                            let mut light_sampler =
-                                Sampler::new(settings.seed, pixel_index, sample_index, 1);
-                            let v = sample_pixel(
+                            let v = sample_pixel_keyed(
                                 scene,
                                 &settings.integrator,
                                 px,
                                 py,
-                                &mut sampler,
-                                &mut light_sampler,
+                                settings.seed,
+                                sample_index,
                                 &mut ts,
                             );
                             if let Some(v) = ts.admit(Estimator::Sample, v) {
