@@ -48,8 +48,8 @@ fn brute_hits(s: &Scene, ray: &Ray) -> Vec<BruteHit> {
             let [a, b, c] = m.triangle(ti);
             let tri = TriangleData {
                 v0: a,
-                e1: b - a,
-                e2: c - a,
+                v1: b,
+                v2: c,
             };
             if let Some((t, b1, b2)) = intersect_triangle(&tri, ray.o, ray.d, ray.t_max) {
                 hits.push(BruteHit {
@@ -501,4 +501,190 @@ fn the_fastest_available_kernel_is_chosen() {
             && is_x86_feature_detected!("bmi2")
             && is_x86_feature_detected!("lzcnt")
     );
+}
+
+/// Rays that must all hit `s`: counts, per query, those that miss (brute force over `intersect_triangle`,
+/// and `closest_hit` / `any_hit` on every kernel), and asserts none do.
+fn assert_all_hit(s: &Scene, rays: &[Ray], what: &str) {
+    let accels = accels(s);
+    let brute = rays.iter().filter(|r| brute_hits(s, r).is_empty()).count();
+    let mut report = vec![format!("intersect_triangle: {brute}")];
+    let mut total = brute;
+    for a in &accels {
+        let closest = rays.iter().filter(|r| a.closest_hit(r).is_none()).count();
+        let any = rays.iter().filter(|r| !a.any_hit(r)).count();
+        report.push(format!(
+            "{:?} closest_hit: {closest}, any_hit: {any}",
+            a.kernel()
+        ));
+        total += closest + any;
+    }
+    assert!(
+        total == 0,
+        "{what}: of {} rays, misses by {}",
+        rays.len(),
+        report.join(", ")
+    );
+}
+
+#[test]
+fn rays_across_a_shared_edge_hit_one_of_its_triangles() {
+    // The quad's triangles (c, c+u, c+u+v) and (c, c+u+v, c+v) share the diagonal x = y; these rays cross it
+    // within a few ulps of the point (0, 0, -1). Möller–Trumbore missed both triangles for 21 of the 2000.
+    let s = Scene {
+        meshes: vec![Mesh::quad(
+            Vec3::new(-5.0, -5.0, -1.0),
+            Vec3::new(10.0, 0.0, 0.0),
+            Vec3::new(0.0, 10.0, 0.0),
+        )],
+        spheres: vec![],
+    };
+    let d = Vec3::new(-0.0048, -0.0042, -1.0).normalize();
+    let rays: Vec<Ray> = (0..2000)
+        .map(|i| {
+            let off = (i - 1000) as f32 * 2e-8;
+            Ray::new(
+                Vec3::new(0.00242 + off, 0.00210 - off, -0.49999),
+                d,
+                f32::INFINITY,
+            )
+        })
+        .collect();
+    assert_all_hit(&s, &rays, "rays across the quad's diagonal");
+}
+
+/// An icosphere: the icosahedron's 20 faces, each edge split `levels` times at its midpoint projected to the
+/// unit sphere, vertices shared between faces (a closed mesh: every edge belongs to exactly two triangles).
+fn icosphere(levels: u32) -> Mesh {
+    let p = (1.0 + 5f32.sqrt()) / 2.0;
+    let mut pos: Vec<Vec3> = [
+        (-1.0, p, 0.0),
+        (1.0, p, 0.0),
+        (-1.0, -p, 0.0),
+        (1.0, -p, 0.0),
+        (0.0, -1.0, p),
+        (0.0, 1.0, p),
+        (0.0, -1.0, -p),
+        (0.0, 1.0, -p),
+        (p, 0.0, -1.0),
+        (p, 0.0, 1.0),
+        (-p, 0.0, -1.0),
+        (-p, 0.0, 1.0),
+    ]
+    .iter()
+    .map(|&(x, y, z)| Vec3::new(x, y, z).normalize())
+    .collect();
+    let mut idx: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut mid = std::collections::HashMap::new();
+        let mut next = Vec::new();
+        for [a, b, c] in idx {
+            let mut m = |i: u32, j: u32| {
+                *mid.entry((i.min(j), i.max(j))).or_insert_with(|| {
+                    pos.push(((pos[i as usize] + pos[j as usize]) * 0.5).normalize());
+                    pos.len() as u32 - 1
+                })
+            };
+            let (ab, bc, ca) = (m(a, b), m(b, c), m(c, a));
+            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        idx = next;
+    }
+    Mesh {
+        positions: pos,
+        normals: None,
+        uvs: None,
+        indices: idx,
+    }
+}
+
+#[test]
+fn rays_through_shared_edges_of_closed_and_tessellated_meshes_hit() {
+    let mut r = Sampler::new(29, 0, 0, 0);
+    // A random point of a random edge of a random triangle: the edge is shared with a neighbour.
+    let edge_point = |m: &Mesh, r: &mut Sampler| {
+        let t = ((r.next_1d() * m.indices.len() as f32) as usize).min(m.indices.len() - 1);
+        let v = m.triangle(t);
+        let e = ((r.next_1d() * 3.0) as usize).min(2);
+        v[e].lerp(v[(e + 1) % 3], r.next_1d())
+    };
+    // every ray from inside a closed mesh (an icosphere, moved off the origin and turned) must hit it
+    for k in 0..3 {
+        let mut m = icosphere(3);
+        let centre = rand_in(&mut r, Vec3::splat(-20.0), Vec3::splat(20.0));
+        let xf = Mat4::from_translation(centre)
+            * Mat4::from_axis_angle(rand_dir(&mut r), 3.0 * r.next_1d())
+            * Mat4::from_scale(Vec3::splat(0.5 + 3.0 * r.next_1d()));
+        m.transform(&Transform::new(xf).unwrap());
+        let rays: Vec<Ray> = (0..4000)
+            .map(|_| {
+                let o = xf.transform_point3(rand_in(&mut r, Vec3::splat(-0.5), Vec3::splat(0.5)));
+                Ray::new(o, (edge_point(&m, &mut r) - o).normalize(), f32::INFINITY)
+            })
+            .collect();
+        let s = Scene {
+            meshes: vec![m],
+            spheres: vec![],
+        };
+        assert_all_hit(&s, &rays, &format!("icosphere {k}, rays from inside"));
+    }
+    // a tessellated quad (an 8×8 grid of shared vertices, two triangles per cell, tilted), hit from above
+    // through its inner edges
+    let n = 8;
+    let mut grid = Mesh::default();
+    let xf = Mat4::from_axis_angle(Vec3::new(0.3, 1.0, 0.2).normalize(), 0.4);
+    for i in 0..=n {
+        for j in 0..=n {
+            let p = Vec3::new(i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5, 0.0);
+            grid.positions.push(xf.transform_point3(p * 3.0));
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let a = i * (n + 1) + j;
+            let (b, c, d) = (a + n + 1, a + n + 2, a + 1);
+            grid.indices.extend([[a, b, c], [a, c, d]]);
+        }
+    }
+    let up = xf.transform_vector3(Vec3::Z);
+    let rays: Vec<Ray> = (0..8000)
+        .map(|_| {
+            // an inner edge point: pick again if it lies on the grid's border
+            let target = loop {
+                let p = edge_point(&grid, &mut r);
+                let q = xf.inverse().transform_point3(p) / 3.0;
+                if q.x.abs() < 0.49 && q.y.abs() < 0.49 {
+                    break p;
+                }
+            };
+            let o = target + up * (0.2 + r.next_1d()) + rand_dir(&mut r) * 0.15;
+            Ray::new(o, (target - o).normalize(), f32::INFINITY)
+        })
+        .collect();
+    let s = Scene {
+        meshes: vec![grid],
+        spheres: vec![],
+    };
+    assert_all_hit(&s, &rays, "tessellated quad, rays through inner edges");
 }

@@ -474,8 +474,8 @@ fn test_triangle(two_sided: bool) -> TriangleLight {
 fn triangle_data(l: &TriangleLight) -> TriangleData {
     TriangleData {
         v0: l.v[0],
-        e1: l.v[1] - l.v[0],
-        e2: l.v[2] - l.v[0],
+        v1: l.v[1],
+        v2: l.v[2],
     }
 }
 

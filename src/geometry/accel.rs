@@ -3,7 +3,7 @@
 //! Primitive slots are reordered once into the BVH's `primitive_indices` order so the traversal closure
 //! indexes triangle data directly.
 use super::cwbvh::{self, BaselineTest, Kernel, NodeTest, StackEntry, TraversalRay, Visit};
-use super::{intersect_triangle, Bounds3, Mesh, Sphere, TriangleData};
+use super::{intersect_triangle_watertight, Bounds3, Mesh, Sphere, TriangleData};
 use crate::math::Ray;
 use glam::{Vec3, Vec3A};
 use obvhs::{
@@ -71,8 +71,8 @@ impl Accel {
                 bounds.include(c);
                 tris.push(TriangleData {
                     v0: a,
-                    e1: b - a,
-                    e2: c - a,
+                    v1: b,
+                    v2: c,
                 });
                 tri_ref.push((mi as u32, ti as u32));
                 bvh_tris.push(Triangle {
@@ -202,20 +202,15 @@ impl Accel {
             let mut found = None;
             let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
             let stack = self.stack(&mut local, &mut heap);
-            cwbvh::traverse(
-                kernel,
-                bvh,
-                &r,
-                t_max,
-                stack,
-                |slot, t_max| match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
+            cwbvh::traverse(kernel, bvh, &r, t_max, stack, |slot, t_max| {
+                match intersect_triangle_watertight(&tris[slot as usize], &r.tri, t_max) {
                     Some((t, b1, b2)) => {
                         found = Some((slot, t, b1, b2));
                         Visit::Continue(t)
                     }
                     None => Visit::Continue(t_max),
-                },
-            );
+                }
+            });
             if let Some((slot, t, b1, b2)) = found {
                 let (mesh, tri) = self.tri_ref[slot as usize];
                 t_max = t;
@@ -300,7 +295,7 @@ impl Accel {
             let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
             let stack = self.stack(&mut local, &mut heap);
             return cwbvh::traverse(kernel, bvh, &r, ray.t_max, stack, |slot, t_max| {
-                match intersect_triangle(&tris[slot as usize], ray.o, ray.d, t_max) {
+                match intersect_triangle_watertight(&tris[slot as usize], &r.tri, t_max) {
                     Some(_) => Visit::Stop,
                     None => Visit::Continue(t_max),
                 }

@@ -16,6 +16,7 @@
 //!   direction, so a −0 component behaves like a tiny negative one (obvhs mixed `d < 0` with `signum`);
 //! - the primitive test is a closure returning whether to stop (occlusion) or the new `t_max` (closest hit),
 //!   so the shadow query leaves the traversal at its first hit.
+use super::WatertightRay;
 use glam::Vec3;
 use obvhs::cwbvh::{node::CwBvhNode, CwBvh};
 
@@ -46,6 +47,8 @@ pub struct TraversalRay {
     /// Ylitie et al.'s `oct_inv4`: the inverted octant of the direction in each byte, which reorders child
     /// slots so the highest set bit of a hit mask is the child nearest along the ray.
     oct_inv4: u32,
+    /// The watertight triangle test's permutation and shear ([`WatertightRay`]), for the leaves.
+    pub tri: WatertightRay,
 }
 
 impl TraversalRay {
@@ -72,6 +75,7 @@ impl TraversalRay {
             inv_d: Vec3::new(inv(d.x), inv(d.y), inv(d.z)),
             neg,
             oct_inv4,
+            tri: WatertightRay::new(o, d),
         }
     }
 }

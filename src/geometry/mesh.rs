@@ -11,20 +11,118 @@ pub struct Mesh {
     pub indices: Vec<[u32; 3]>,
 }
 
-/// What one triangle needs for intersection, laid out contiguously for the BVH's inner loop.
+/// What one triangle needs for intersection, laid out contiguously for the BVH's inner loop (36 bytes). The
+/// vertices are stored as they are in the mesh, not as edges: two triangles sharing an edge then see
+/// bitwise the same edge, which the watertight test ([`intersect_triangle`]) needs.
 #[derive(Clone, Copy, Debug)]
 pub struct TriangleData {
     pub v0: Vec3,
-    pub e1: Vec3,
-    pub e2: Vec3,
+    pub v1: Vec3,
+    pub v2: Vec3,
 }
 
-/// Möller–Trumbore ray/triangle intersection. Returns (t, b1, b2) with t in (0, t_max): the hit point is
+/// The per-ray constants of the watertight ray/triangle test (Woop, Benthin and Wald, "Watertight
+/// Ray/Triangle Intersection", JCGT 2(1), 2013, §3; pbrt-v4 §6.5.3): the axis permutation that makes the
+/// direction's largest component z, and the shear (Sx, Sy, Sz) that maps the direction to (0, 0, 1).
+#[derive(Clone, Copy, Debug)]
+pub struct WatertightRay {
+    o: Vec3,
+    /// kx, ky, kz of the paper: the permuted axes; kz is the direction's largest |component|.
+    k: [usize; 3],
+    /// Sx = dx/dz, Sy = dy/dz, Sz = 1/dz in the permuted axes.
+    s: [f32; 3],
+}
+
+impl WatertightRay {
+    #[inline(always)]
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        let a = d.abs();
+        let kz = if a.x > a.y {
+            if a.x > a.z {
+                0
+            } else {
+                2
+            }
+        } else if a.y > a.z {
+            1
+        } else {
+            2
+        };
+        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        // keep the winding (paper, Fig. 1); the test is two-sided, but this keeps U, V, W's signs meaningful
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let dz = d[kz];
+        WatertightRay {
+            o,
+            k: [kx, ky, kz],
+            s: [d[kx] / dz, d[ky] / dz, 1.0 / dz],
+        }
+    }
+}
+
+/// Watertight ray/triangle intersection (Woop, Benthin and Wald 2013; pbrt-v4 §6.5.3) for the ray `r`
+/// (see [`WatertightRay`]), two-sided. Returns (t, b1, b2) with t in (0, t_max): the hit point is
 /// (1 − b1 − b2) v0 + b1 v1 + b2 v2.
 ///
-/// A determinant of 0, ±∞ or NaN needs no test of its own: for 0 (and subnormals whose inverse overflows)
-/// b1 = (s·p)/det is ±∞ or NaN, which fails the range test; for NaN every later value is NaN; for ±∞ the
-/// inverse is ±0, so t is ±0 or NaN and fails t > 0.
+/// The vertices are translated to the ray origin, permuted and sheared so the ray is the +z axis; the 2D edge
+/// functions U, V, W (the paper's eq. 3) are then the signed areas the origin spans with each edge. An edge
+/// shared by two triangles gives bitwise opposite values in both, so a ray crossing it is inside one, the
+/// other, or both (on the edge): never neither. When one of them is exactly 0, all three are recomputed in
+/// f64 (the paper's fallback, §3.3), where the products of f32 values are exact, so a ray through an edge
+/// or a vertex is decided the same way for every triangle there. The ray hits if U, V, W all have the same
+/// sign (or are 0) and their sum, the determinant, is not 0. The distance t = T / det (T the determinant-scaled
+/// z of the hit, eq. 5) is only divided out once the sign tests pass (§3.4); the range test is on the final
+/// t, so it agrees with the distance returned.
+///
+/// A zero, infinite or NaN determinant needs no test of its own beyond `det == 0`: infinite or NaN vertex
+/// coordinates make t NaN or infinite, which fails `0 < t < t_max`.
+#[inline(always)]
+pub fn intersect_triangle_watertight(
+    tri: &TriangleData,
+    r: &WatertightRay,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    let [kx, ky, kz] = r.k;
+    let [sx, sy, sz] = r.s;
+    let a = (tri.v0 - r.o).to_array();
+    let b = (tri.v1 - r.o).to_array();
+    let c = (tri.v2 - r.o).to_array();
+    let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
+    let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
+    let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let f = |p: f32, q: f32, r: f32, s: f32| (p as f64 * q as f64 - r as f64 * s as f64) as f32;
+        u = f(cx, by, cy, bx);
+        v = f(ax, cy, ay, cx);
+        w = f(bx, ay, by, ax);
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    let t_scaled = u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz]);
+    // t = T / det must be positive: T and det of one sign (the paper's deferred test, without the division)
+    if (t_scaled <= 0.0 && det > 0.0) || (t_scaled >= 0.0 && det < 0.0) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let t = t_scaled * inv;
+    if t > 0.0 && t < t_max {
+        Some((t, v * inv, w * inv))
+    } else {
+        None
+    }
+}
+
+/// [`intersect_triangle_watertight`] for a single ray `o + t d` (the per-ray constants computed here).
 #[inline(always)]
 pub fn intersect_triangle(
     tri: &TriangleData,
@@ -32,25 +130,7 @@ pub fn intersect_triangle(
     d: Vec3,
     t_max: f32,
 ) -> Option<(f32, f32, f32)> {
-    let p = d.cross(tri.e2);
-    let det = tri.e1.dot(p);
-    let inv = 1.0 / det;
-    let s = o - tri.v0;
-    let b1 = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&b1) {
-        return None;
-    }
-    let q = s.cross(tri.e1);
-    let b2 = d.dot(q) * inv;
-    if b2 < 0.0 || b1 + b2 > 1.0 {
-        return None;
-    }
-    let t = tri.e2.dot(q) * inv;
-    if t > 0.0 && t < t_max {
-        Some((t, b1, b2))
-    } else {
-        None
-    }
+    intersect_triangle_watertight(tri, &WatertightRay::new(o, d), t_max)
 }
 
 impl Mesh {
@@ -275,8 +355,8 @@ mod tests {
     fn triangle_hit_and_miss() {
         let tri = TriangleData {
             v0: Vec3::ZERO,
-            e1: Vec3::X,
-            e2: Vec3::Y,
+            v1: Vec3::X,
+            v2: Vec3::Y,
         };
         let (t, b1, b2) =
             intersect_triangle(&tri, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z, 10.0).unwrap();
@@ -286,11 +366,64 @@ mod tests {
     }
 
     #[test]
+    fn barycentrics_and_distance_give_the_hit_point() {
+        // hand-derived: the plane z = 0 at (0.6, 0.2) is 0.2 v0 + 0.6 v1 + 0.2 v2 of (0, x, y), from z = 2
+        let tri = TriangleData {
+            v0: Vec3::ZERO,
+            v1: Vec3::X,
+            v2: Vec3::Y,
+        };
+        let p = Vec3::new(0.6, 0.2, 0.0);
+        for d in [-Vec3::Z, Vec3::new(0.3, -0.2, -1.0).normalize()] {
+            let s = 2.0 / d.z.abs();
+            // from above along d, and from below along -d (the test is two-sided): the same answer
+            for (o, d) in [(p - s * d, d), (p + s * d, -d)] {
+                let (t, b1, b2) = intersect_triangle(&tri, o, d, 10.0).unwrap();
+                assert!(
+                    (b1 - 0.6).abs() < 1e-6 && (b2 - 0.2).abs() < 1e-6,
+                    "{d}: {b1} {b2}"
+                );
+                assert!((t - s).abs() < 1e-5, "{d}: t = {t}, not {s}");
+            }
+        }
+    }
+
+    #[test]
+    fn rays_exactly_through_a_shared_edge_or_vertex_hit_both_triangles() {
+        // (0, x, x+y) and (0, x+y, y) share the diagonal: there an edge function is exactly 0 (the f64
+        // fallback) and the ray is on the boundary of both triangles, so both report it
+        let a = TriangleData {
+            v0: Vec3::ZERO,
+            v1: Vec3::X,
+            v2: Vec3::ONE.with_z(0.0),
+        };
+        let b = TriangleData {
+            v0: Vec3::ZERO,
+            v1: Vec3::ONE.with_z(0.0),
+            v2: Vec3::Y,
+        };
+        for o in [
+            Vec3::new(0.5, 0.5, 1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+        ] {
+            for tri in [a, b] {
+                let (t, _, _) = intersect_triangle(&tri, o, -Vec3::Z, 10.0).unwrap();
+                assert_eq!(t, 1.0);
+            }
+        }
+        // just outside the quad's corner, neither
+        let o = Vec3::new(1.0 + 1e-6, 1.0, 1.0);
+        assert!(intersect_triangle(&a, o, -Vec3::Z, 10.0).is_none());
+        assert!(intersect_triangle(&b, o, -Vec3::Z, 10.0).is_none());
+    }
+
+    #[test]
     fn zero_infinite_and_nan_determinants_miss() {
         let tri = TriangleData {
             v0: Vec3::ZERO,
-            e1: Vec3::X,
-            e2: Vec3::Y,
+            v1: Vec3::X,
+            v2: Vec3::Y,
         };
         // a ray in the triangle's plane (det = 0), through the triangle and from its vertex
         for o in [
@@ -302,12 +435,12 @@ mod tests {
         }
         // an infinite edge makes det infinite; NaN coordinates make it NaN
         let inf = TriangleData {
-            e1: Vec3::new(f32::INFINITY, 0.0, 0.0),
+            v1: Vec3::new(f32::INFINITY, 0.0, 0.0),
             ..tri
         };
         let nan = TriangleData {
             v0: Vec3::new(f32::NAN, 0.0, 0.0),
-            e2: Vec3::new(0.0, f32::NAN, 0.0),
+            v2: Vec3::new(0.0, f32::NAN, 0.0),
             ..tri
         };
         for t in [inf, nan] {

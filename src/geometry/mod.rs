@@ -9,7 +9,9 @@ mod sphere;
 pub use accel::{Accel, Hit, PrimitiveRef};
 pub use cwbvh::Kernel;
 pub use interaction::SurfaceInteraction;
-pub use mesh::{intersect_triangle, Mesh, TriangleData};
+pub use mesh::{
+    intersect_triangle, intersect_triangle_watertight, Mesh, TriangleData, WatertightRay,
+};
 pub use sphere::Sphere;
 
 /// The largest coordinate magnitude a scene may use (after transforms), in scene units. Single precision
