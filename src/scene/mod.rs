@@ -118,12 +118,15 @@ impl Scene {
         } else {
             p1
         };
+        // The segment o → target as a ray of unnormalized direction, t in (0, 1 − 10⁻⁶): the same points as
+        // the unit direction with t up to (1 − 10⁻⁶)·distance, without the square root and the divisions
+        // (the triangle, sphere and box tests take any direction).
         let dd = target - o;
-        let dist = dd.length();
-        if dist == 0.0 || !dist.is_finite() {
-            return dist == 0.0;
+        let dist2 = dd.length_squared();
+        if dist2 == 0.0 || !dist2.is_finite() {
+            return dist2 == 0.0;
         }
-        self.unoccluded(&Ray::new(o, dd / dist, dist * (1.0 - 1e-6)))
+        self.unoccluded(&Ray::new(o, dd, 1.0 - 1e-6))
     }
 
     /// Builds the interaction record of a hit.
