@@ -319,7 +319,15 @@ fn check_scene(name: &str, scene: &Scene, seed: u64, samples: u64) -> Tally {
                     .map(|st| {
                         // the renderer accumulates its MIS partial sums once per subpath pair
                         buf.prepare_mis(scene, st.mis);
-                        bdpt::weight_with_endpoint(scene, st, &buf, s, t, conn.sampled.as_ref())
+                        bdpt::weight_of_join(
+                            scene,
+                            st,
+                            &buf,
+                            s,
+                            t,
+                            conn.sampled.as_ref(),
+                            conn.dirs.as_ref(),
+                        )
                     })
                     .collect();
                 // the joined path with the resampled endpoint in place, as weight_with_endpoint sees it
@@ -563,6 +571,21 @@ fn recursive_test_scenes() -> Vec<(String, Scene, u32)> {
     out
 }
 
+/// The joining direction from z_{s−1} to z_s and the direction pairs of the surface vertices among them,
+/// made from the positions as `mis_recursive::weight` makes them without a connection's.
+fn dirs_from_positions(a: &Vertex, b: &Vertex) -> connect::JoinDirections {
+    let w = (b.p - a.p).normalize();
+    let pair = |v: &Vertex, w: Vec3| match &v.kind {
+        VertexKind::Surface { bsdf, .. } => bsdf.pair(v.wo, w),
+        _ => None,
+    };
+    connect::JoinDirections {
+        w,
+        a: pair(a, w),
+        b: pair(b, -w),
+    }
+}
+
 /// The O(1) weights the renderer uses (`mis_recursive`, from per-subpath partial sums) equal those of the
 /// reference walk (`mis::weight`, O(k)) on every connection of many sampled subpath pairs, for all three
 /// heuristics, in every gallery scene, with every material and with lights at infinity.
@@ -571,6 +594,7 @@ fn recursive_weights_equal_the_walk() {
     let mut total = 0u64;
     for (name, scene, depth) in recursive_test_scenes() {
         let mut worst = 0.0f64;
+        let mut paired_checks = 0u64;
         let mut count = 0u64;
         // connections with both s ≥ 4 and t ≥ 4 exercise the partial sums on both sides
         let mut deep = 0u64;
@@ -653,6 +677,32 @@ fn recursive_weights_equal_the_walk() {
                             "{name}, sample {i}, ({s},{t}) {heuristic:?}: recursive weight {fast} but the \
                              walk gives {walk}"
                         );
+                        // the densities of the joined vertices read from direction pairs (as the renderer
+                        // reads them from `connect`'s) are those evaluated from the same direction, bit for
+                        // bit: here the pairs are made from the positions' direction
+                        let (a, b) = match (s, t, conn.sampled.as_ref()) {
+                            (0, _, _) => (None, &buf.cam[t - 1]),
+                            (_, 1, Some(v)) => (Some(&buf.light[s - 1]), v),
+                            (1, _, Some(v)) => (Some(v), &buf.cam[t - 1]),
+                            _ => (Some(&buf.light[s - 1]), &buf.cam[t - 1]),
+                        };
+                        let dirs = a.map(|a| dirs_from_positions(a, b));
+                        let paired = bdpt::weight_of_join(
+                            &scene,
+                            &st,
+                            &buf,
+                            s,
+                            t,
+                            conn.sampled.as_ref(),
+                            dirs.as_ref(),
+                        ) as f64;
+                        assert_eq!(
+                            paired.to_bits(),
+                            fast.to_bits(),
+                            "{name}, sample {i}, ({s},{t}) {heuristic:?}: weight from direction pairs \
+                             {paired} but from positions {fast}"
+                        );
+                        paired_checks += dirs.is_some() as u64;
                         worst = worst.max((fast - walk).abs());
                         count += 1;
                         deep += (s >= 4 && t >= 4) as u64;
@@ -662,6 +712,10 @@ fn recursive_weights_equal_the_walk() {
         }
         eprintln!(
             "{name}: {count} weights compared, {deep} with s, t ≥ 4; worst difference {worst:e}"
+        );
+        assert!(
+            paired_checks * 4 >= count,
+            "{name}: only {paired_checks} of {count} weights taken from direction pairs"
         );
         assert!(count >= 3000, "{name}: only {count} weights compared");
         total += deep;

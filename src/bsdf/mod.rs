@@ -242,6 +242,15 @@ impl SurfaceBsdf {
         self.bsdf.pdf(p.wo_l, p.wi_l, mode)
     }
 
+    /// The forward and reverse densities of [`Self::pdf`] (wi given wo, wo given wi) of a prepared pair.
+    #[inline]
+    pub fn pdfs_pair(&self, p: &DirectionPair, mode: TransportMode) -> (f32, f32) {
+        (
+            self.bsdf.pdf(p.wo_l, p.wi_l, mode),
+            self.bsdf.pdf(p.wi_l, p.wo_l, mode.adjoint()),
+        )
+    }
+
     /// f_s(wo, wi) in world space, without the cosine, with the adjoint correction in importance transport.
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {

@@ -5,12 +5,12 @@
 //! estimation; t = 1 resamples the lens point and splats to the pixel the light vertex projects to.
 use super::mis::next_event_area_density;
 use super::vertex::{Vertex, VertexKind};
-use crate::bsdf::TransportMode;
+use crate::bsdf::{DirectionPair, TransportMode};
 use crate::integrators::direct;
 use crate::math::Rgb;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 /// The result of one connection: the unweighted contribution, the resampled endpoint (if s = 1 or t = 1)
 /// that replaces `light[0]` / `cam[0]` for the MIS weight, and for t = 1 the raster position to splat to.
@@ -18,6 +18,39 @@ pub struct Connection {
     pub c: Rgb,
     pub sampled: Option<Vertex>,
     pub raster: Option<Vec2>,
+    /// The joining direction and the BSDF pairs the contribution was evaluated with (s ≥ 1).
+    pub dirs: Option<JoinDirections>,
+}
+
+/// The direction a connection joined its two vertices along, and the direction pairs (in the local shading
+/// frames) with which it evaluated f at each surface end: the MIS weight evaluates the densities of the
+/// same pairs (Veach 1997, eq. 10.9), so it takes them from here instead of changing frames again.
+#[derive(Clone, Copy, Debug)]
+pub struct JoinDirections {
+    /// Unit direction from the light-side vertex z_{s−1} to the camera-side vertex z_s.
+    pub w: Vec3,
+    /// (wo, w) at z_{s−1} if it is a surface vertex (importance transport).
+    pub a: Option<DirectionPair>,
+    /// (wo, −w) at z_s if it is a surface vertex (radiance transport).
+    pub b: Option<DirectionPair>,
+}
+
+/// f at `v` toward `w` in `mode`, with the prepared direction pair if `v` is a surface vertex (see
+/// [`Vertex::f`]).
+#[inline(always)]
+fn f_with_pair(
+    scene: &Scene,
+    v: &Vertex,
+    w: Vec3,
+    mode: TransportMode,
+) -> (Rgb, Option<DirectionPair>) {
+    match &v.kind {
+        VertexKind::Surface { bsdf, .. } => match bsdf.pair(v.wo, w) {
+            Some(p) => (bsdf.eval_pair(&p, mode), Some(p)),
+            None => (Rgb::ZERO, None),
+        },
+        _ => (v.f(scene, w, mode), None),
+    }
 }
 
 /// [`connect_into`]'s result: the endpoint it resampled, if any, is in its `endpoint` argument.
@@ -27,6 +60,8 @@ pub struct Joined {
     /// s = 1 or t = 1: `endpoint` holds the resampled light point or lens point.
     pub resampled: bool,
     pub raster: Option<Vec2>,
+    /// s ≥ 1: what the MIS weight can reuse of the evaluation of f.
+    pub dirs: Option<JoinDirections>,
 }
 
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
@@ -46,6 +81,7 @@ pub fn connect(
         c: j.c,
         sampled: j.resampled.then_some(endpoint),
         raster: j.raster,
+        dirs: j.dirs,
     })
 }
 
@@ -80,6 +116,7 @@ pub fn connect_into(
             c,
             resampled: false,
             raster: None,
+            dirs: None,
         });
     }
     if t == 1 {
@@ -96,7 +133,7 @@ pub fn connect_into(
             return None;
         }
         let cs = scene.camera.sample_wi(a.p, sampler.next_2d())?;
-        let f_a = a.f(scene, cs.wi, TransportMode::Importance);
+        let (f_a, pair_a) = f_with_pair(scene, a, cs.wi, TransportMode::Importance);
         if f_a == Rgb::ZERO {
             return None;
         }
@@ -119,6 +156,11 @@ pub fn connect_into(
             c,
             resampled: true,
             raster: Some(cs.raster),
+            dirs: Some(JoinDirections {
+                w: cs.wi,
+                a: pair_a,
+                b: None,
+            }),
         });
     }
     let b = &cam[t - 1];
@@ -128,7 +170,7 @@ pub fn connect_into(
     if s == 1 {
         // next-event estimation from the camera vertex
         let ds = direct::sample_light(scene, b.p, sampler)?;
-        let f_b = b.f(scene, ds.ls.wi, TransportMode::Radiance);
+        let (f_b, pair_b) = f_with_pair(scene, b, ds.ls.wi, TransportMode::Radiance);
         if f_b == Rgb::ZERO {
             return None;
         }
@@ -157,6 +199,11 @@ pub fn connect_into(
             c,
             resampled: true,
             raster: None,
+            dirs: Some(JoinDirections {
+                w: -ds.ls.wi,
+                a: None,
+                b: pair_b,
+            }),
         });
     }
     // s, t ≥ 2: a visibility ray between the two ends and the generalized geometry term
@@ -170,11 +217,11 @@ pub fn connect_into(
         return None;
     }
     let w = d / dist2.sqrt();
-    let f_a = a.f(scene, w, TransportMode::Importance);
+    let (f_a, pair_a) = f_with_pair(scene, a, w, TransportMode::Importance);
     if f_a == Rgb::ZERO {
         return None;
     }
-    let f_b = b.f(scene, -w, TransportMode::Radiance);
+    let (f_b, pair_b) = f_with_pair(scene, b, -w, TransportMode::Radiance);
     if f_b == Rgb::ZERO {
         return None;
     }
@@ -191,5 +238,10 @@ pub fn connect_into(
         c,
         resampled: false,
         raster: None,
+        dirs: Some(JoinDirections {
+            w,
+            a: pair_a,
+            b: pair_b,
+        }),
     })
 }

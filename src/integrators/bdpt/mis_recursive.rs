@@ -23,6 +23,7 @@
 //! connection adds the two nearest terms on each side explicitly, with its own densities, plus
 //! h(modified ratios) · C_{t−3} and h(modified ratios) · A_{s−3}. A density of 0 in a denominator makes
 //! its ratio 0, as in the walk (the strategies beyond it cannot make the path).
+use super::connect::JoinDirections;
 use super::mis::light_endpoint_densities_given;
 use super::vertex::{Vertex, VertexKind};
 use crate::bsdf::TransportMode;
@@ -164,6 +165,8 @@ impl MisPrefixes {
 /// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]`, with the resampled
 /// endpoint `sampled` (the lens point for t = 1, the next-event light point for s = 1) in place of
 /// `cam[0]` / `light[0]`. `pre` must hold the partial sums of exactly these subpaths for `heuristic`.
+/// `dirs`, if given, is the direction and the BSDF pairs with which the connection evaluated f: the four
+/// densities it changes are then read from those pairs (None: from the vertices' positions).
 /// Inlined into `bdpt::sample`'s loop over (s, t), its one caller in rendering (see
 /// [`super::connect::connect_into`]).
 #[allow(clippy::too_many_arguments)]
@@ -176,6 +179,7 @@ pub fn weight(
     s: usize,
     t: usize,
     sampled: Option<&Vertex>,
+    dirs: Option<&JoinDirections>,
     heuristic: MisHeuristic,
 ) -> f32 {
     assert!(
@@ -222,7 +226,10 @@ pub fn weight(
         // the strategy that made the path had no density for it (only by rounding): it gets none of it
         return 0.0;
     }
-    let w_ab = a.map(|a| (b.p - a.p).normalize());
+    let w_ab = match (a, dirs) {
+        (Some(_), Some(d)) => Some(d.w),
+        _ => a.map(|a| (b.p - a.p).normalize()),
+    };
     // The four densities the connection changes, two BSDF evaluations: `SurfaceBsdf::pdf` returns the
     // density of the reverse direction in the adjoint mode with the forward one, so a's call in importance
     // mode gives p_L(z_s) and p_C(z_{s−2}), b's call in radiance mode p_C(z_{s−1}) and p_L(z_{s+1}) (the walk
@@ -230,7 +237,10 @@ pub fn weight(
     let (a_fwd, a_rev) = match (a, w_ab) {
         (Some(a), Some(w)) if s >= 2 => match &a.kind {
             VertexKind::Surface { bsdf, .. } => {
-                let (f, r) = bsdf.pdf(a.wo, w, TransportMode::Importance);
+                let (f, r) = match dirs.and_then(|d| d.a.as_ref()) {
+                    Some(pair) => bsdf.pdfs_pair(pair, TransportMode::Importance),
+                    None => bsdf.pdf(a.wo, w, TransportMode::Importance),
+                };
                 (Some(f), Some(r))
             }
             _ => (None, None),
@@ -239,7 +249,10 @@ pub fn weight(
     };
     let (b_fwd, b_rev) = match (&b.kind, w_ab) {
         (VertexKind::Surface { bsdf, .. }, Some(w)) => {
-            let (f, r) = bsdf.pdf(b.wo, -w, TransportMode::Radiance);
+            let (f, r) = match dirs.and_then(|d| d.b.as_ref()) {
+                Some(pair) => bsdf.pdfs_pair(pair, TransportMode::Radiance),
+                None => bsdf.pdf(b.wo, -w, TransportMode::Radiance),
+            };
             (Some(f), Some(r))
         }
         (VertexKind::Camera, Some(w)) => (Some(scene.camera.pdf_we(b.p, -w).1), None),

@@ -58,7 +58,8 @@ impl BdptBuffers {
 
 /// The MIS weight of (s, t), with the resampled endpoint (if any) standing for cam[0] (t = 1: the lens point)
 /// or light[0] (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
-/// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`.
+/// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`. The densities of the
+/// joined vertices are evaluated from their positions; [`weight_of_join`] takes them from the connection.
 #[inline]
 pub fn weight_with_endpoint(
     scene: &Scene,
@@ -68,6 +69,22 @@ pub fn weight_with_endpoint(
     t: usize,
     sampled: Option<&Vertex>,
 ) -> f32 {
+    weight_of_join(scene, settings, buf, s, t, sampled, None)
+}
+
+/// [`weight_with_endpoint`] with the joining direction and BSDF pairs `dirs` of the connection (its
+/// [`connect::Joined::dirs`]), whose change of frame the densities then share with the evaluation of f
+/// (what the renderer calls).
+#[inline]
+pub fn weight_of_join(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    buf: &BdptBuffers,
+    s: usize,
+    t: usize,
+    sampled: Option<&Vertex>,
+    dirs: Option<&connect::JoinDirections>,
+) -> f32 {
     mis_recursive::weight(
         scene,
         &buf.light,
@@ -76,6 +93,7 @@ pub fn weight_with_endpoint(
         s,
         t,
         sampled,
+        dirs,
         settings.mis,
     )
 }
@@ -192,7 +210,7 @@ pub fn sample(
                 continue;
             };
             let sampled = conn.resampled.then_some(&endpoint);
-            let w = weight_with_endpoint(scene, settings, &buf, s, t, sampled);
+            let w = weight_of_join(scene, settings, &buf, s, t, sampled, conn.dirs.as_ref());
             let c = conn.c * w;
             ts.trace(|| {
                 let to = conn
