@@ -134,7 +134,7 @@ mod tests {
         let mut checked = 0;
         for i in 0..20_000 {
             let coord = |u: f32, k: usize| {
-                if k % 7 == 0 {
+                if k.is_multiple_of(7) {
                     special[(u * special.len() as f32) as usize % special.len()]
                 } else {
                     (u - 0.5) * 10f32.powi(k as i32 % 9 - 4)
