@@ -1,6 +1,7 @@
 use glam::Vec3;
 
-/// A ray `o + t d` for `t` in `(0, t_max)`. `d` is unit length unless stated otherwise.
+/// A ray `o + t d` for `t` in `(0, t_max)`. `d` is unit length unless stated otherwise (the shadow rays of
+/// `Scene::visible` span their segment: `d` is the segment, `t_max` just below 1).
 #[derive(Clone, Copy, Debug)]
 pub struct Ray {
     pub o: Vec3,
