@@ -23,8 +23,8 @@ struct Scene {
 /// One primitive hit by a ray: t, the primitive, barycentrics (b1, b2) for triangles, and whether the ray
 /// lies in a face plane of the primitive's bounding box with a zero direction component along that axis.
 /// obvhs replaces the infinite inverse of a zero component by 2²³, which turns "in the face plane" into
-/// "leaves the box at t = 0", so it may skip such a primitive; at the same time Möller–Trumbore decides by
-/// rounding whether a ray along a shared edge hits one triangle, the other, or both. On the coarse float grid
+/// "leaves the box at t = 0", so it may skip such a primitive; at the same time the (watertight) triangle test
+/// lets a ray exactly along a shared edge hit one triangle, the other, or both, by rounding (never neither). On the coarse float grid
 /// far from the origin an axis-aligned ray meets a coordinate of a mesh edge often enough to matter (edges of
 /// rings of a UV sphere have one coordinate constant); in rendering it has probability zero.
 #[derive(Clone, Copy, Debug)]

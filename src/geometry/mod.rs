@@ -17,7 +17,7 @@ pub use sphere::Sphere;
 /// The largest coordinate magnitude a scene may use (after transforms), in scene units. Single precision
 /// overflows near 3.4e38: a triangle's squared area, |e1 × e2|², grows as the fourth power of its edges and
 /// overflows for edges near 4e9 (its area and normal, and the degenerate-triangle test, become infinite or
-/// NaN); Möller–Trumbore's t = e2 · (s × e1) grows as the third power; the BVH's slab tests multiply offsets
+/// NaN); the watertight triangle test's scaled distance T = U·Az + V·Bz + W·Cz grows as the third power; the BVH's slab tests multiply offsets
 /// up to 2e9 by inverse directions clamped at 1e20 (`cwbvh::MAX_INV_DIR`), 2e29. A bound of 1e9 (edges of at most 2e9, squared areas below 1.6e37) leaves a margin for each; at 1e9
 /// adjacent floats are already 64 units apart.
 pub const MAX_COORDINATE: f32 = 1e9;
