@@ -4,9 +4,11 @@
 //!
 //! Scene: a clear glass sphere (η = 1.5, radius 0.5, at the origin) in front of a large two-sided emitter
 //! of radiance 1 behind it (z = −1, albedo 0, so nothing scatters there), seen by a narrow pinhole camera
-//! on the axis. (The emitter's corner is off-centre so that its diagonal, where the quad's two triangles
-//! meet, does not pass through the axis: the sphere focuses the centre pixel's rays near that point.) The centre pixel's camera rays cross the sphere through its centre (incidence within 0.1°
-//! of normal), so, without roulette, a sample is 1 when the ray is refracted in and out and then reaches
+//! on the axis. The emitter is centred, so its diagonal, where the quad's two triangles meet, passes
+//! through the axis, where the sphere focuses the centre pixel's rays: with the old Möller–Trumbore test
+//! some of them slipped between the two triangles (the pixel rendered 0.870, not 0.923); the watertight
+//! test must find every one. The centre pixel's camera rays cross the sphere through its centre
+//! (incidence within 0.1° of normal), so, without roulette, a sample is 1 when the ray is refracted in and out and then reaches
 //! the emitter, else 0 (reflected rays go back to the camera side, where nothing is), with
 //! p ≈ T² / (1 − R²), R = ((η − 1)/(η + 1))² = 0.04, T = 0.96: the sample's second moment is p as well.
 //!
@@ -38,7 +40,7 @@ const SCENE: &str = r#"{
   },
   "shapes": [
     { "type": "sphere", "name": "glass sphere", "center": [0, 0, 0], "radius": 0.5, "material": "glass" },
-    { "type": "quad", "name": "emitter", "corner": [-4, -6, -1], "edge_u": [10, 0, 0],
+    { "type": "quad", "name": "emitter", "corner": [-5, -5, -1], "edge_u": [10, 0, 0],
       "edge_v": [0, 10, 0], "material": "black", "emission": [1, 1, 1], "emission_two_sided": true }
   ]
 }"#;
