@@ -268,24 +268,15 @@ impl SurfaceBsdf {
     /// f_s(wo, wi) in world space, without the cosine, with the adjoint correction in importance transport.
     #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        match self.local_pair(wo, wi) {
-            Some((o, i)) => {
-                self.bsdf.eval(o, i, mode) * self.shading_normal_correction(wo, wi, mode)
-            }
-            None => Rgb::ZERO,
-        }
+        self.pair(wo, wi)
+            .map_or(Rgb::ZERO, |p| self.eval_pair(&p, mode))
     }
 
     /// Forward and reverse solid-angle densities (wi given wo, wo given wi).
     #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> (f32, f32) {
-        match self.local_pair(wo, wi) {
-            Some((o, i)) => (
-                self.bsdf.pdf(o, i, mode),
-                self.bsdf.pdf(i, o, mode.adjoint()),
-            ),
-            None => (0.0, 0.0),
-        }
+        self.pair(wo, wi)
+            .map_or((0.0, 0.0), |p| self.pdfs_pair(&p, mode))
     }
 
     /// Samples wi given wo.
