@@ -988,6 +988,53 @@ fn parameters_defaults_includes_and_references() {
         panic!("the included BSDF")
     };
     assert!((eta - 1.7).abs() < 1e-6);
+    // the files a scene is made from, for its hash in reference files: includes (nested too), meshes and
+    // textures, each once, in the order first read (the whole document with its includes is read before the
+    // objects are built)
+    std::fs::copy(
+        "scenes/textures/checker.png",
+        dir.path().join("checker.png"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("textured.xml"),
+        r#"<scene version="3.0.0"><bsdf type="diffuse" id="tex"><texture name="reflectance" type="bitmap">
+           <string name="filename" value="checker.png"/></texture></bsdf>
+           <shape type="obj"><string name="filename" value="tri.obj"/><ref id="tex"/></shape>
+           <shape type="obj"><string name="filename" value="tri.obj"/><ref id="tex"/></shape></scene>"#,
+    )
+    .unwrap();
+    let all = dir.path().join("all.xml");
+    std::fs::write(
+        &all,
+        r#"<scene version="3.0.0"><sensor type="perspective"/>
+           <include filename="parts.xml"/><include filename="textured.xml"/>
+           <shape type="sphere"><include filename="glass.xml"/></shape></scene>"#,
+    )
+    .unwrap();
+    let (_, _, inputs) = veach::scene_file::load_with_inputs(&all, &[]).unwrap();
+    let names: Vec<String> = inputs
+        .iter()
+        .map(|p| p.strip_prefix(dir.path()).unwrap().display().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "parts.xml",
+            "textured.xml",
+            "glass.xml",
+            "checker.png",
+            "tri.obj"
+        ]
+    );
+    // each load records its own files only
+    let (_, _, again) = veach::scene_file::load_with_inputs(&one, &[]).unwrap();
+    assert_eq!(again, [dir.path().join("glass.xml")]);
     // -D is refused for JSON scenes
     let e = veach::scene_file::load_with(
         Path::new("scenes/cornell-box.json"),

@@ -1215,3 +1215,185 @@ fn error_bars_match_the_spread_of_independent_bdpt_and_light_renders() {
     variance_matches_spread(&scene, IntegratorKind::Bdpt, 32, 16, 1);
     variance_matches_spread(&scene, IntegratorKind::Light, 64, 16, 1);
 }
+
+/// A reference names its scene by a hash of the scene file **and** of the meshes and textures it names: a
+/// changed mesh file is another scene for `veach compare` and for resuming a checkpoint, while references
+/// written before those files were hashed (their hash covers the scene file alone) are still accepted, with
+/// a warning that says what could not be checked.
+#[test]
+fn a_changed_mesh_file_is_another_scene() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // a copy of the Cornell box, whose walls, blocks and light are OBJ files
+    std::fs::create_dir(d.join("cornell-box")).unwrap();
+    for f in ["white.obj", "red.obj", "green.obj", "light.obj"] {
+        std::fs::copy(
+            scene_file("cornell-box").join(f),
+            d.join("cornell-box").join(f),
+        )
+        .unwrap();
+    }
+    let sc = d.join("cornell-box.json");
+    std::fs::copy(scene_file("cornell-box.json"), &sc).unwrap();
+    let scene_bytes = std::fs::read(&sc).unwrap();
+
+    // the committed references: a scene without other files hashes as before; one with them hashes
+    // differently, and the stored hash is its legacy (scene-file-only) hash
+    let manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("references/manifest.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    for r in manifest["references"].as_array().unwrap() {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join(r["scene"].as_str().unwrap());
+        let stored = r["scene_hash"].as_str().unwrap();
+        let (_, inputs) = veach::cli::load_scene_with_inputs(&scene, None, &[]).unwrap();
+        let h = veach::cli::SceneHash::new(&scene, &[], &inputs).unwrap();
+        assert_eq!(h.legacy, stored, "{}", scene.display());
+        assert_eq!(
+            h.legacy,
+            veach::reference::hash_bytes(&std::fs::read(&scene).unwrap())
+        );
+        assert_eq!(
+            h.hash == h.legacy,
+            inputs.is_empty(),
+            "{}: {inputs:?}",
+            scene.display()
+        );
+    }
+    let (_, inputs) = veach::cli::load_scene_with_inputs(&sc, None, &[]).unwrap();
+    let names: Vec<String> = inputs
+        .iter()
+        .map(|p| p.strip_prefix(d).unwrap().display().to_string())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "cornell-box/white.obj",
+            "cornell-box/red.obj",
+            "cornell-box/green.obj",
+            "cornell-box/light.obj"
+        ]
+    );
+
+    let refp = d.join("ref.exr");
+    run_ok(&[
+        "reference",
+        s(&sc),
+        "--spp",
+        "2",
+        "--resolution",
+        "16x16",
+        "-o",
+        s(&refp),
+        "-q",
+    ]);
+    let compare = |reference: &Path| {
+        run(&[
+            "compare",
+            s(&sc),
+            "--reference",
+            s(reference),
+            "--spp",
+            "2",
+            "--steps",
+            "1",
+            "--out",
+            s(&d.join("cmp")),
+            "-q",
+        ])
+    };
+    let o = compare(&refp);
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert!(!stderr_of(&o).contains("warning"), "{}", stderr_of(&o));
+    // checkpoints at sample 2 of 0..4, made from the reference, with a given scene hash
+    let cp = d.join("cp.exr");
+    let stored_hash = Reference::load(&refp).unwrap().identity.scene_hash;
+    let make_checkpoint = |hash: &str| {
+        let mut r = Reference::load(&refp).unwrap();
+        r.identity.scene_hash = hash.into();
+        r.extra = vec![
+            ("veach.next_sample".into(), "2".into()),
+            ("veach.target_end".into(), "4".into()),
+        ];
+        r.save(&cp).unwrap();
+    };
+    let resume = || {
+        run(&[
+            "reference",
+            s(&sc),
+            "--spp",
+            "4",
+            "--resolution",
+            "16x16",
+            "--checkpoint",
+            s(&cp),
+            "-o",
+            s(&d.join("cp-out.exr")),
+            "-q",
+        ])
+    };
+    make_checkpoint(&stored_hash);
+    let o = resume();
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    assert!(stderr_of(&o).contains("resuming"), "{}", stderr_of(&o));
+    assert!(!stderr_of(&o).contains("warning"), "{}", stderr_of(&o));
+
+    // a reference and a checkpoint of the same scene written before meshes were hashed: accepted, with
+    // the warning
+    let legacy_hash = veach::reference::hash_bytes(&scene_bytes);
+    assert_ne!(legacy_hash, stored_hash);
+    let mut legacy = Reference::load(&refp).unwrap();
+    legacy.identity.scene_hash = legacy_hash.clone();
+    let legacy_path = d.join("legacy.exr");
+    legacy.save(&legacy_path).unwrap();
+    let o = compare(&legacy_path);
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let e = stderr_of(&o);
+    assert!(
+        e.contains("warning") && e.contains(s(&legacy_path)) && e.contains("meshes and textures"),
+        "{e}"
+    );
+    make_checkpoint(&legacy_hash);
+    let o = resume();
+    assert!(o.status.success(), "{}", stderr_of(&o));
+    let e = stderr_of(&o);
+    assert!(
+        e.contains("resuming") && e.contains("warning") && e.contains(s(&cp)),
+        "{e}"
+    );
+
+    // one byte more in one mesh file: another scene, for compare and for the checkpoint; nothing written
+    let mut obj = std::fs::read(d.join("cornell-box/red.obj")).unwrap();
+    obj.extend_from_slice(b"\n# edited\n");
+    std::fs::write(d.join("cornell-box/red.obj"), obj).unwrap();
+    let _ = std::fs::remove_dir_all(d.join("cmp"));
+    let o = compare(&refp);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr_of(&o));
+    let e = stderr_of(&o);
+    assert!(
+        e.contains("another scene") && e.contains(s(&refp)) && e.contains("4 file(s)"),
+        "{e}"
+    );
+    assert!(
+        !d.join("cmp").exists(),
+        "a refused compare wrote its folder"
+    );
+    make_checkpoint(&stored_hash);
+    let before = std::fs::read(&cp).unwrap();
+    let o = resume();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr_of(&o));
+    assert!(
+        stderr_of(&o).contains("another render"),
+        "{}",
+        stderr_of(&o)
+    );
+    assert_eq!(
+        std::fs::read(&cp).unwrap(),
+        before,
+        "the refused resume changed the checkpoint"
+    );
+}

@@ -1,5 +1,8 @@
 //! `veach compare` and `veach diff`.
-use super::{load_scene, scene_hash, EstimatorArgs, Integrator};
+use super::{
+    load_scene_with_inputs, scene_file_only_warning, EstimatorArgs, HashMatch, Integrator,
+    SceneHash,
+};
 use crate::film::output::{read_exr, write_exr, write_png, ExrLayer};
 use crate::film::Film;
 use crate::integrators::AuxRequest;
@@ -108,6 +111,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
     // the scene must be the reference's, and the resolution too
     let mut resolution = a.est.resolution;
     let mut reference_seed: Option<u64> = None;
+    let mut stored_hash = None;
     if !a.any_reference {
         let r = Reference::load(&a.reference).with_context(|| {
             format!(
@@ -115,22 +119,38 @@ pub fn run(a: CompareArgs) -> Result<i32> {
                 a.reference.display()
             )
         })?;
-        let hash = scene_hash(&a.scene, &a.est.define)?;
-        if r.identity.scene_hash != hash {
-            bail!(
-                "{} was rendered from another scene ({}, hash {}) than {} (hash {hash})",
-                a.reference.display(),
-                r.identity.scene,
-                r.identity.scene_hash,
-                a.scene.display()
-            );
-        }
         if resolution.is_none() {
             resolution = Some((rw, rh));
         }
         reference_seed = Some(r.identity.seed);
+        stored_hash = Some(r.identity);
     }
-    let scene = load_scene(&a.scene, resolution, &a.est.define)?;
+    let (scene, inputs) = load_scene_with_inputs(&a.scene, resolution, &a.est.define)?;
+    if let Some(id) = stored_hash {
+        let hash = SceneHash::new(&a.scene, &a.est.define, &inputs)?;
+        match hash.matches(&id.scene_hash) {
+            HashMatch::Same => {}
+            HashMatch::SceneFileOnly => {
+                eprintln!("{}", scene_file_only_warning(&a.reference, &a.scene))
+            }
+            HashMatch::Different => bail!(
+                "{} was rendered from another scene ({}, hash {}) than {} (hash {}{})",
+                a.reference.display(),
+                id.scene,
+                id.scene_hash,
+                a.scene.display(),
+                hash.hash,
+                if inputs.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        ", over the scene file and the {} file(s) it names",
+                        inputs.len()
+                    )
+                }
+            ),
+        }
+    }
     let load_time = t_load.elapsed();
     let (w, h) = (scene.camera.width, scene.camera.height);
     if (w, h) != (rw, rh) {

@@ -220,25 +220,89 @@ pub fn load_scene(
     resolution: Option<(u32, u32)>,
     defines: &[(String, String)],
 ) -> Result<Scene> {
-    let (mut scene, warnings) =
-        crate::scene_file::load_with(path, defines).map_err(|e| anyhow!("{e}"))?;
+    load_scene_with_inputs(path, resolution, defines).map(|(scene, _)| scene)
+}
+
+/// [`load_scene`], and the other files the scene is made from (meshes, textures, included XML files), for
+/// [`SceneHash::new`].
+pub fn load_scene_with_inputs(
+    path: &Path,
+    resolution: Option<(u32, u32)>,
+    defines: &[(String, String)],
+) -> Result<(Scene, Vec<PathBuf>)> {
+    let (mut scene, warnings, inputs) =
+        crate::scene_file::load_with_inputs(path, defines).map_err(|e| anyhow!("{e}"))?;
     for w in warnings {
         eprintln!("warning: {w}");
     }
     if let Some((w, h)) = resolution {
         scene.camera = scene.camera.with_resolution(w, h).map_err(|e| anyhow!(e))?;
     }
-    Ok(scene)
+    Ok((scene, inputs))
 }
 
-/// Hash of a scene file's bytes, naming the scene in reference files.
-/// The `-D` parameters (Mitsuba XML) are part of the scene: they are hashed after the bytes, when given.
-pub fn scene_hash(path: &Path, defines: &[(String, String)]) -> Result<String> {
-    let mut bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    for (k, v) in defines {
-        bytes.extend_from_slice(format!("\0-D {k}={v}").as_bytes());
+/// The hash naming a scene in reference files: FNV-1a over the scene file's bytes, then the `-D` parameters
+/// (Mitsuba XML), then, for every other file the scene is made from ([`load_scene_with_inputs`]), its name
+/// relative to the scene file's folder and its bytes. A scene without such files hashes as before meshes and
+/// textures were hashed (`legacy`), so references made then stay valid.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SceneHash {
+    pub hash: String,
+    /// The hash of the scene file and parameters alone (references written before the inputs were hashed);
+    /// equal to `hash` when the scene has no other files.
+    pub legacy: String,
+}
+
+/// Whether a reference's stored scene hash names this scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum HashMatch {
+    Same,
+    /// The stored hash covers the scene file only (written before mesh and texture files were hashed):
+    /// the scene file is the same, its other files could not be checked.
+    SceneFileOnly,
+    Different,
+}
+
+impl SceneHash {
+    pub fn new(path: &Path, defines: &[(String, String)], inputs: &[PathBuf]) -> Result<Self> {
+        let mut bytes = std::fs::read(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        for (k, v) in defines {
+            bytes.extend_from_slice(format!("\0-D {k}={v}").as_bytes());
+        }
+        let legacy = crate::reference::hash_bytes(&bytes);
+        let folder = path.parent().unwrap_or(Path::new(""));
+        for f in inputs {
+            let name = f.strip_prefix(folder).unwrap_or(f);
+            bytes.extend_from_slice(format!("\0input {}\0", name.display()).as_bytes());
+            let content = std::fs::read(f).map_err(|e| anyhow!("{}: {e}", f.display()))?;
+            bytes.extend_from_slice(&content);
+        }
+        Ok(SceneHash {
+            hash: crate::reference::hash_bytes(&bytes),
+            legacy,
+        })
     }
-    Ok(crate::reference::hash_bytes(&bytes))
+
+    /// Does `stored` (a reference's `veach.scene_hash`) name this scene?
+    pub fn matches(&self, stored: &str) -> HashMatch {
+        if stored == self.hash {
+            HashMatch::Same
+        } else if stored == self.legacy {
+            HashMatch::SceneFileOnly
+        } else {
+            HashMatch::Different
+        }
+    }
+}
+
+/// The warning printed when a reference's hash covers its scene file only.
+pub fn scene_file_only_warning(reference: &Path, scene: &Path) -> String {
+    format!(
+        "warning: {} was written before veach hashed the meshes and textures of a scene: only {} itself is \
+         known to be the same, not the files it names",
+        reference.display(),
+        scene.display()
+    )
 }
 
 /// Sets up Ctrl-C / SIGTERM handling: the first signal asks the render to stop (the flag returned), a second

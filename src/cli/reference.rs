@@ -1,7 +1,7 @@
 //! `veach reference` and `veach merge`.
 use super::{
-    check_output_folder, default_output, install_interrupt_handler, load_scene, scene_hash,
-    EstimatorArgs, Integrator,
+    check_output_folder, default_output, install_interrupt_handler, load_scene_with_inputs,
+    scene_file_only_warning, EstimatorArgs, HashMatch, Integrator, SceneHash,
 };
 use crate::film::Film;
 use crate::integrators::AuxRequest;
@@ -54,8 +54,8 @@ pub struct MergeArgs {
 }
 
 pub fn run(a: ReferenceArgs) -> Result<i32> {
-    let scene = load_scene(&a.scene, a.est.resolution, &a.est.define)?;
-    let hash = scene_hash(&a.scene, &a.est.define)?;
+    let (scene, inputs) = load_scene_with_inputs(&a.scene, a.est.resolution, &a.est.define)?;
+    let hash = SceneHash::new(&a.scene, &a.est.define, &inputs)?;
     let kind = a.integrator.kind();
     let integrator = a.est.settings(&scene, kind, AuxRequest::default())?;
     let seed = a.est.seed(&scene);
@@ -79,7 +79,7 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
     }
     let identity = RenderIdentity {
         scene: a.scene.display().to_string(),
-        scene_hash: hash,
+        scene_hash: hash.hash.clone(),
         resolution: (w, h),
         integrator: kind.name().into(),
         mis: integrator.mis.name().into(),
@@ -107,10 +107,16 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
         if cp.exists() {
             let r = Reference::load(cp)
                 .with_context(|| format!("{}: cannot resume from this checkpoint", cp.display()))?;
+            // a checkpoint written before the scene's meshes and textures were hashed: resumed, with a warning
+            let scene_file_only = hash.matches(&r.identity.scene_hash) == HashMatch::SceneFileOnly;
+            if scene_file_only {
+                eprintln!("{}", scene_file_only_warning(cp, &a.scene));
+            }
             let differ: Vec<String> = r
                 .identity
                 .differences(&identity)
                 .into_iter()
+                .filter(|(what, _, _)| !(scene_file_only && *what == "scene"))
                 .map(|(what, x, y)| format!("{what} ({x} vs {y})"))
                 .collect();
             if !differ.is_empty() {

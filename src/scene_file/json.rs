@@ -1009,6 +1009,7 @@ pub fn load_str(text: &str, file: &Path) -> Result<(Scene, Warnings), SceneError
                     }
                     (None, Some(rel)) => {
                         let full = base.join(rel);
+                        super::note_input(&full);
                         let img = Image::load(&full, false).map_err(|m| {
                             ctx.err(&format!("{path}.file"), format!("{}: {m}", full.display()))
                         })?;
@@ -1131,6 +1132,7 @@ fn texture(t: &ColorOrTexture, ctx: &Ctx, path: &str, base: &Path) -> Result<Tex
         ColorOrTexture::Texture(def) => {
             let full = base.join(&def.texture);
             let tpath = format!("{path}.texture");
+            super::note_input(&full);
             let image = Image::load(&full, def.linear)
                 .map_err(|m| ctx.err(&tpath, format!("{}: {m}", full.display())))?;
             let scale = unit_color(&def.scale, Vec3::ONE, ctx, &format!("{path}.scale"))?;

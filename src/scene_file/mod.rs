@@ -12,8 +12,39 @@ mod shared;
 pub use obj::{load_obj, parse_obj, ObjError, ObjMesh};
 
 use crate::scene::Scene;
+use std::cell::RefCell;
 use std::fmt;
 use std::path::{Path, PathBuf};
+
+thread_local! {
+    /// The files read by the scene load under way on this thread, when [`load_with_inputs`] records them.
+    static INPUTS: RefCell<Option<Vec<PathBuf>>> = const { RefCell::new(None) };
+}
+
+/// Notes that the scene being loaded is made from `path` too (a mesh, a texture, an included XML file), so
+/// that [`load_with_inputs`] can name it. Does nothing outside such a load.
+pub(crate) fn note_input(path: &Path) {
+    INPUTS.with(|i| {
+        if let Some(v) = i.borrow_mut().as_mut() {
+            if !v.iter().any(|p| p == path) {
+                v.push(path.to_path_buf());
+            }
+        }
+    });
+}
+
+/// [`load_with`], and the other files the scene is made from: meshes, textures and included XML files, each
+/// once, in the order they were first read (as the scene file names them, joined to its folder). A reference
+/// render hashes them with the scene file, so that a changed mesh is a changed scene.
+pub fn load_with_inputs(
+    path: &Path,
+    defines: &[(String, String)],
+) -> Result<(Scene, Warnings, Vec<PathBuf>), SceneError> {
+    let outer = INPUTS.with(|i| i.replace(Some(Vec::new())));
+    let loaded = load_with(path, defines);
+    let inputs = INPUTS.with(|i| i.replace(outer)).unwrap_or_default();
+    loaded.map(|(scene, warnings)| (scene, warnings, inputs))
+}
 
 /// A scene that could not be loaded: where and why.
 #[derive(Debug, Clone, PartialEq)]

@@ -43,6 +43,7 @@ pub fn load_mesh_file(
     full: &std::path::Path,
     format: MeshFormat,
 ) -> Result<(crate::geometry::Mesh, Vec<String>), String> {
+    super::note_input(full);
     let loaded = match format {
         MeshFormat::Ply => super::ply::load_ply(full).map(|mesh| super::obj::ObjMesh {
             mesh,

@@ -402,6 +402,7 @@ fn bitmap(l: &mut Loader, t: Obj) -> Result<Texture, SceneError> {
     };
     let full = t.base_dir(p.loc).join(rel);
     let raw = t.boolean("raw", false)?;
+    crate::scene_file::note_input(&full);
     let image =
         Image::load(&full, raw).map_err(|m| t.err_at(p.loc, format!("{}: {m}", full.display())))?;
     if image

@@ -88,6 +88,7 @@ pub fn emitter(l: &mut Loader, e: Obj) -> Result<(), SceneError> {
                     return Err(e.err_at(p.loc, "filename must be a <string>"));
                 };
                 let full = e.base_dir(p.loc).join(rel);
+                crate::scene_file::note_input(&full);
                 let img = Image::load(&full, false)
                     .map_err(|m| e.err_at(p.loc, format!("{}: {m}", full.display())))?;
                 if img.pixels.iter().any(|p| p.min_element() < 0.0) {

@@ -735,6 +735,7 @@ impl Reader<'_> {
                         "includes nested more than 16 deep (a cycle?)",
                     ));
                 }
+                crate::scene_file::note_input(&full);
                 let text = read_text(&full).map_err(|e| {
                     self.err(
                         loc,
