@@ -242,7 +242,8 @@ fn every_malformed_file_is_refused_or_handled_with_a_precise_message() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// `veach render` on a few of them: exit status 1, the library's message after `error: `, nothing written;
+/// `veach render` on a few of them: exit status 1, the library's message after `error: ` and nothing else
+/// on stderr, nothing written;
 /// or, for a handled file, the warning and a finite image.
 #[test]
 fn the_command_line_refuses_with_the_same_message_and_writes_nothing() {
@@ -254,6 +255,8 @@ fn the_command_line_refuses_with_the_same_message_and_writes_nothing() {
         "scene-huge-number.json",
         "scene-binary-garbage.json",
         "scene-huge-coordinate.json",
+        // tobj panics inside; the panic's own message and backtrace must not precede veach's error
+        "obj-overflowing-index.json",
     ] {
         let path = dir.join(file);
         let expected = load_with_timeout(&path).expect_err(file);

@@ -81,11 +81,11 @@ fn parse(source: impl Read) -> Result<ObjMesh, ObjError> {
     // tobj's index arithmetic can overflow on absurd face indices (e.g. `f 1/-5 2/1 3/1` before any
     // `vt`, or `f 1//6148914691236517207 …`): a panic with overflow checks (Cargo.toml enables them for
     // tobj in every profile), otherwise a silently wrong normal. The panic is caught and reported.
-    let result = catch_unwind(AssertUnwindSafe(|| {
+    let result = quietly(|| {
         tobj::load_obj_buf(&mut reader, &OPTIONS, |_| {
             Ok((Vec::new(), Default::default()))
         })
-    }));
+    });
     let models = match result {
         Ok(Ok((models, _no_materials))) => models,
         Ok(Err(e)) => return Err(reader.explain(e)),
@@ -104,6 +104,30 @@ fn parse(source: impl Read) -> Result<ObjMesh, ObjError> {
         return Err(ObjError::whole("the OBJ file is empty (0 bytes)"));
     }
     merge(&models, reader.line)
+}
+
+thread_local! {
+    /// Set while [`quietly`] runs a closure on this thread.
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// `f()`, with a panic caught and returned as an error, and without the panic message and backtrace the
+/// default panic hook would print: the caller reports the failure itself. Panics on other threads, or on
+/// this one outside `f`, still reach the hook that was installed before.
+fn quietly<R>(f: impl FnOnce() -> R) -> std::thread::Result<R> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                previous(info)
+            }
+        }));
+    });
+    let was = QUIET.with(|q| q.replace(true));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(was));
+    result
 }
 
 /// How much of a line an error message quotes.
