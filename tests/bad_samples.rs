@@ -177,3 +177,120 @@ fn without_a_fault_nothing_is_rejected() {
         assert_eq!(img.meta("veach.bad_samples"), Some("0"));
     }
 }
+
+/// `veach reference` and `veach compare` report rejected samples as `render` does (a total, then one line
+/// per estimator), each with the `veach render` command, with their integrator, resolution, seed, depths
+/// and MIS heuristic, that replays the first of them: run with the same injected fault, it shows the
+/// rejection at that pixel and sample.
+#[test]
+fn reference_and_compare_report_bad_samples_with_a_replay_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = d.join("floor.json");
+    std::fs::write(&scene, SCENE).unwrap();
+    let (x, y) = PIXEL;
+    // runs the replay command of the one per-estimator line in `err`, with the fault injected again
+    let replay = |err: &str, what: &str, inject: &str| -> String {
+        let per: Vec<&str> = err
+            .lines()
+            .filter(|l| l.starts_with("warning:   "))
+            .collect();
+        assert_eq!(per.len(), 1, "{what}: one estimator only:\n{err}");
+        let command = per[0]
+            .split_once("(replay: veach ")
+            .and_then(|(_, c)| c.strip_suffix(')'))
+            .unwrap_or_else(|| panic!("{what}: no replay command in {:?}", per[0]));
+        let mut args: Vec<&str> = command.split_whitespace().collect();
+        args.extend(["--inject-nan", inject]);
+        let (ok, out, e) = veach(&args);
+        assert!(ok, "{what}: {command}: {e}");
+        out
+    };
+    let total = format!("warning: 1 bad contribution (NaN, infinite or negative) rejected; the first at pixel ({x}, {y}), sample {SAMPLE}");
+
+    let inject = format!("s1t2@{x},{y},{SAMPLE}");
+    let refp = d.join("ref.exr");
+    let (ok, _, err) = veach(&[
+        "reference",
+        s(&scene),
+        "--integrator",
+        "bdpt",
+        "--max-depth",
+        "2",
+        "--spp",
+        "8",
+        "--seed",
+        "3",
+        "-o",
+        s(&refp),
+        "-q",
+        "--inject-nan",
+        &inject,
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains(&total), "reference: no total line in\n{err}");
+    let per = format!(
+        "warning:   bdpt: strategy (s=1, t=2): 1 bad contribution, the first at pixel ({x}, {y}), sample {SAMPLE} (replay: veach render {} --integrator bdpt --resolution 16x12 --seed 3 --max-depth 2 --rr-depth 5 --mis balance --pixel {x},{y} --sample {SAMPLE})",
+        scene.display()
+    );
+    assert!(err.contains(&per), "reference: no line {per:?} in\n{err}");
+    let out = replay(&err, "reference", &inject);
+    assert!(
+        out.contains(&format!("bdpt sample {SAMPLE} of pixel ({x}, {y})")),
+        "{out}"
+    );
+    assert!(
+        out.contains("REJECTED strategy (s=1, t=2): [NaN, NaN, NaN]"),
+        "{out}"
+    );
+
+    // compare: the path tracer's next-event term; BDPT has no such estimator, so only path reports
+    let inject = format!("next_event@{x},{y},{SAMPLE}");
+    let (ok, _, err) = veach(&[
+        "compare",
+        s(&scene),
+        "--reference",
+        s(&refp),
+        "--integrators",
+        "path,bdpt",
+        "--spp",
+        "8",
+        "--max-depth",
+        "2",
+        "--steps",
+        "1",
+        "--out",
+        s(&d.join("cmp")),
+        "-q",
+        "--inject-nan",
+        &inject,
+    ]);
+    assert!(ok, "{err}");
+    assert!(err.contains(&total), "compare: no total line in\n{err}");
+    assert_eq!(
+        err.matches("bad contribution").count(),
+        2,
+        "compare:\n{err}"
+    );
+    // compare renders with a seed of its own (independent of the reference's): the replay names it
+    let seed = err
+        .split_once("--integrator path --resolution 16x12 --seed ")
+        .and_then(|(_, rest)| rest.split_whitespace().next())
+        .unwrap_or_else(|| panic!("compare: no path replay command in\n{err}"));
+    assert!(seed.parse::<u64>().is_ok(), "{seed}");
+    assert!(
+        err.contains(&format!(
+            "--seed {seed} --max-depth 2 --rr-depth 5 --mis power --pixel {x},{y} --sample {SAMPLE})"
+        )),
+        "compare:\n{err}"
+    );
+    let out = replay(&err, "compare", &inject);
+    assert!(
+        out.contains(&format!("path sample {SAMPLE} of pixel ({x}, {y})")),
+        "{out}"
+    );
+    assert!(
+        out.contains("REJECTED next-event estimation (light sampling): [NaN, NaN, NaN]"),
+        "{out}"
+    );
+}

@@ -1,7 +1,8 @@
 //! `veach compare` and `veach diff`.
+use super::render::bad_sample_warnings;
 use super::{
-    load_scene_with_inputs, scene_file_only_warning, EstimatorArgs, HashMatch, Integrator,
-    SceneHash,
+    load_scene_with_inputs, replay_command, scene_file_only_warning, EstimatorArgs, HashMatch,
+    Integrator, SceneHash,
 };
 use crate::film::output::{read_exr, write_exr, write_png, ExrLayer};
 use crate::film::Film;
@@ -233,6 +234,16 @@ pub fn run(a: CompareArgs) -> Result<i32> {
             }
             true
         })?;
+        let replay = replay_command(
+            &a.scene,
+            &scene,
+            &settings.integrator,
+            settings.seed,
+            &a.est.define,
+        );
+        for line in bad_sample_warnings(kind, &stats, Some(&replay)) {
+            eprintln!("{line}");
+        }
         // the last pass always counts as the final budget
         let img = film.image();
         let final_t = stats.wall.as_secs_f64();

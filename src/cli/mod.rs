@@ -100,6 +100,10 @@ pub struct EstimatorArgs {
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Testing only: make one estimator's contribution NaN at one sample, `KEY@X,Y,SAMPLE`, KEY one of
+    /// `emission`, `next_event`, `environment`, `sample` or `sSTtT` (a strategy, e.g. `s2t3`).
+    #[arg(long, hide = true, value_name = "KEY@X,Y,SAMPLE", value_parser = render::parse_injection)]
+    pub inject_nan: Option<crate::integrators::InjectedNan>,
 }
 
 impl EstimatorArgs {
@@ -128,7 +132,7 @@ impl EstimatorArgs {
             rr_depth: self.rr_depth.unwrap_or(scene.defaults.rr_depth),
             mis,
             aux,
-            inject_nan: None,
+            inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
         })
     }
@@ -136,6 +140,32 @@ impl EstimatorArgs {
     pub fn seed(&self, scene: &Scene) -> u64 {
         self.seed.unwrap_or(scene.defaults.seed)
     }
+}
+
+/// The `veach render` command (without `--pixel X,Y --sample I`) that replays single samples of a render
+/// of `scene` with `settings`, `seed` and the scene's resolution: what `reference` and `compare` print for
+/// their rejected samples, whose flags are not `render`'s.
+pub fn replay_command(
+    path: &Path,
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    seed: u64,
+    defines: &[(String, String)],
+) -> String {
+    let mut c = format!(
+        "veach render {} --integrator {} --resolution {}x{} --seed {seed} --max-depth {} --rr-depth {} --mis {}",
+        path.display(),
+        settings.kind.name(),
+        scene.camera.width,
+        scene.camera.height,
+        settings.max_depth,
+        settings.rr_depth,
+        settings.mis.name()
+    );
+    for (k, v) in defines {
+        c.push_str(&format!(" -D {k}={v}"));
+    }
+    c
 }
 
 /// The most worker threads accepted.

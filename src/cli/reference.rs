@@ -1,7 +1,8 @@
 //! `veach reference` and `veach merge`.
+use super::render::bad_sample_warnings;
 use super::{
     check_output_folder, default_output, install_interrupt_handler, load_scene_with_inputs,
-    scene_file_only_warning, EstimatorArgs, HashMatch, Integrator, SceneHash,
+    replay_command, scene_file_only_warning, EstimatorArgs, HashMatch, Integrator, SceneHash,
 };
 use crate::film::Film;
 use crate::integrators::AuxRequest;
@@ -214,7 +215,11 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
     }
     let time = time_before + t0.elapsed().as_secs_f64();
     let finished = !stats.interrupted && (last_next == range_end || time_limit.is_some());
+    let replay = replay_command(&a.scene, &scene, &settings.integrator, seed, &a.est.define);
     if !finished {
+        for line in bad_sample_warnings(kind, &stats, Some(&replay)) {
+            eprintln!("{line}");
+        }
         match &a.checkpoint {
             Some(cp) => {
                 make_ref(&film, last_next, time, false).save(cp)?;
@@ -244,6 +249,9 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
         rel,
         out.display()
     );
+    for line in bad_sample_warnings(kind, &stats, Some(&replay)) {
+        eprintln!("{line}");
+    }
     if let Some(m) = &a.manifest {
         update_manifest(m, &a.scene, &out, &r, rel)?;
     }

@@ -52,13 +52,9 @@ pub struct RenderArgs {
     /// With --pixel: the sample index to replay (as reported for bad samples).
     #[arg(long, default_value_t = 0, requires = "pixel")]
     sample: u64,
-    /// Testing only: make one estimator's contribution NaN at one sample, `KEY@X,Y,SAMPLE`, KEY one of
-    /// `emission`, `next_event`, `environment`, `sample` or `sSTtT` (a strategy, e.g. `s2t3`).
-    #[arg(long, hide = true, value_name = "KEY@X,Y,SAMPLE", value_parser = parse_injection)]
-    inject_nan: Option<InjectedNan>,
 }
 
-fn parse_injection(text: &str) -> std::result::Result<InjectedNan, String> {
+pub(super) fn parse_injection(text: &str) -> std::result::Result<InjectedNan, String> {
     let bad = || format!("expected KEY@X,Y,SAMPLE (e.g. s2t3@5,4,0), got '{text}'");
     let (key, at) = text.split_once('@').ok_or_else(bad)?;
     let estimator = Estimator::from_key(key).ok_or_else(bad)?;
@@ -156,8 +152,7 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         strategies_up_to: a.strategies.as_ref().map(|_| a.strategies_depth),
         per_depth: a.per_depth.is_some(),
     };
-    let mut integrator = a.est.settings(&scene, kind, aux)?;
-    integrator.inject_nan = a.inject_nan;
+    let integrator = a.est.settings(&scene, kind, aux)?;
     let time_limit = match a.time {
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
         Some(t) => bail!("--time must be a positive number of seconds, got {t}"),
@@ -216,8 +211,9 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         write_strategies(dir, &out, &meta, w, h, a.unweighted)?;
     }
     print_summary(kind, &out, load_time);
-    for line in bad_sample_lines(kind, &out.stats.bad_by_estimator, Some(&a.scene)) {
-        eprintln!("warning:   {line}");
+    let replay = format!("veach render {}", a.scene.display());
+    for line in bad_sample_warnings(kind, &out.stats, Some(&replay)) {
+        eprintln!("{line}");
     }
     eprintln!("wrote {} and {}", out_exr.display(), out_png.display());
     Ok(if out.stats.interrupted { 130 } else { 0 })
@@ -245,22 +241,37 @@ pub fn print_summary(kind: IntegratorKind, out: &RenderOutput, load_time: Durati
         out.stats.rays as f64 / samples.max(1.0),
         load_time.as_secs_f64()
     );
-    if out.stats.bad.count > 0 {
-        let (x, y, s) = out.stats.bad.first.unwrap_or_default();
-        eprintln!(
-            "warning: {} bad contribution{} (NaN, infinite or negative) rejected; the first at pixel ({x}, {y}), sample {s}",
-            out.stats.bad.count,
-            if out.stats.bad.count == 1 { "" } else { "s" }
-        );
+}
+
+/// The warnings of a render with rejected samples: one line for all of them, then one per estimator that
+/// formed them, each with the `veach render` command that replays its first (`replay`, the command without
+/// `--pixel X,Y --sample I`; see [`super::replay_command`]). Empty when no sample was rejected.
+pub fn bad_sample_warnings(
+    kind: IntegratorKind,
+    stats: &crate::render::RenderStats,
+    replay: Option<&str>,
+) -> Vec<String> {
+    if stats.bad.count == 0 {
+        return Vec::new();
     }
+    let (x, y, s) = stats.bad.first.unwrap_or_default();
+    let mut lines = vec![format!(
+        "warning: {} bad contribution{} (NaN, infinite or negative) rejected; the first at pixel ({x}, {y}), sample {s}",
+        stats.bad.count,
+        if stats.bad.count == 1 { "" } else { "s" }
+    )];
+    for line in bad_sample_lines(kind, &stats.bad_by_estimator, replay) {
+        lines.push(format!("warning:   {line}"));
+    }
+    lines
 }
 
 /// One line per estimator with bad samples: the estimator, the count, the first pixel and sample, and with
-/// `scene` the command that replays it.
+/// `replay` (a `veach render` command) the command that replays it.
 pub fn bad_sample_lines(
     kind: IntegratorKind,
     table: &BadSampleTable,
-    scene: Option<&Path>,
+    replay: Option<&str>,
 ) -> Vec<String> {
     table
         .rows()
@@ -279,11 +290,8 @@ pub fn bad_sample_lines(
                 (_, e) => format!("{}: {}", kind.name(), e.describe()),
             };
             let (x, y, s) = r.bad.first.unwrap_or_default();
-            let replay = scene.map_or(String::new(), |p| {
-                format!(
-                    " (replay: veach render {} --pixel {x},{y} --sample {s})",
-                    p.display()
-                )
+            let replay = replay.map_or(String::new(), |command| {
+                format!(" (replay: {command} --pixel {x},{y} --sample {s})")
             });
             format!(
                 "{what}: {} bad contribution{}, the first at pixel ({x}, {y}), sample {s}{replay}",
