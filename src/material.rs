@@ -120,6 +120,18 @@ impl Material {
         }
     }
 
+    /// Whether [`Self::bsdf`] reads the interaction's surface coordinates (an image texture): where it
+    /// does not, [`crate::scene::Scene::interaction`] skips a sphere's (an atan2 and an acos).
+    #[inline]
+    pub fn reads_uv(&self) -> bool {
+        match &self.kind {
+            MaterialKind::Diffuse { albedo: t } | MaterialKind::Plastic { diffuse: t, .. } => {
+                !matches!(t, Texture::Constant(_))
+            }
+            _ => false,
+        }
+    }
+
     #[inline]
     pub fn bsdf(&self, si: &SurfaceInteraction) -> Bsdf {
         match &self.kind {

@@ -9,6 +9,9 @@ pub struct SurfaceInteraction {
     pub p: Vec3,
     pub ng: Vec3,
     pub shading: Frame,
+    /// Surface coordinates: interpolated from a mesh's uvs (else the barycentric (b1, b2)); on a sphere
+    /// its spherical coordinates ([`crate::geometry::Sphere::uv`]) where the material reads them
+    /// ([`crate::material::Material::reads_uv`]), else zero.
     pub uv: Vec2,
     /// Index of the shape hit (its material, emission, …).
     pub shape: u32,

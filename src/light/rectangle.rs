@@ -156,8 +156,12 @@ impl RectangleLight {
     /// 1 / Ω where the spherical rectangle is sampled, else the area density converted to solid angle.
     #[inline]
     pub fn pdf_li(&self, p_ref: Vec3, p: Vec3, n: Vec3) -> f32 {
-        match self.spherical(p_ref) {
-            Some(sr) => (1.0 / sr.solid_angle()) as f32,
+        let omega = self
+            .samples_solid_angle(p_ref)
+            .then(|| SphericalRectangle::solid_angle_of(&self.frame, p_ref))
+            .flatten();
+        match omega {
+            Some(omega) => (1.0 / omega) as f32,
             None => area_pdf_li(self.area, p_ref, p, n),
         }
     }

@@ -60,10 +60,75 @@ pub struct SphericalRectangle {
     /// z-components of the unit normals of the first and third edge planes (eq. 3's b0, b1).
     b0: f64,
     b1: f64,
-    /// 2π − γ2 − γ3 (the constant of eq. 4).
-    k: f64,
+    /// cos k and sin k, k = 2π − γ2 − γ3 the constant of eq. 4.
+    cos_k: f64,
+    sin_k: f64,
     /// The solid angle.
     solid_angle: f64,
+}
+
+/// A rotation by the angle atan2(s, c), as the unnormalized pair (c, s).
+type Rotation = (f64, f64);
+
+/// The product of two rotations: the angles add.
+#[inline]
+fn rotate((c1, s1): Rotation, (c2, s2): Rotation) -> Rotation {
+    (c1 * c2 - s1 * s2, s1 * c2 + c1 * s2)
+}
+
+/// The rectangle's extent in the local frame of [`SphericalRectangle`], seen from a point.
+struct Corners {
+    x0: f64,
+    x1: f64,
+    y0: f64,
+    y1: f64,
+    z0: f64,
+}
+
+impl Corners {
+    #[inline]
+    fn new(rect: &RectangleFrame, o: Vec3) -> Self {
+        let d = rect.corner - o.as_dvec3();
+        let (x0, y0) = (d.dot(rect.x), d.dot(rect.y));
+        // the sign of z does not matter: the rectangle is put at negative z
+        let z0 = -d.dot(rect.z).abs();
+        Corners {
+            x0,
+            x1: x0 + rect.len_x,
+            y0,
+            y1: y0 + rect.len_y,
+            z0,
+        }
+    }
+
+    /// The solid angle Ω (eq. 1: Ω = γ0 + γ1 + γ2 + γ3 − 2π) if it lies in [`MIN_SOLID_ANGLE`],
+    /// [`MAX_SOLID_ANGLE`], with the rotation by γ2 + γ3 (unnormalized) that the sampling's constant k
+    /// needs.
+    ///
+    /// The edge planes through o (eq. 2) have the normals n0 ∝ (0, z0, −y0), n1 ∝ (−z0, 0, x1),
+    /// n2 ∝ (0, −z0, y1), n3 ∝ (z0, 0, −x0), and the interior angle γ between consecutive ones (eq. 3)
+    /// has cos γ = −n_a · n_b and sin γ = |n_a × n_b|. With these normals both take a closed form: at the
+    /// corner (x_i, y_j), cos γ ∝ ±x_i y_j and sin γ ∝ |z0| r_ij, r_ij the corner's distance from o (the
+    /// common factor |n_a||n_b| cancels in atan2). The four angles are added as a product of rotations
+    /// and Ω taken by one atan2: the sum lies in (2π, 4π), so its angle modulo 2π, in [0, 2π), is Ω. Four
+    /// square roots and one atan2 instead of four normalizations and four acos, with no loss of precision
+    /// near γ = 0 or π. (In the plane of the rectangle, z0 = 0, every sine vanishes and the product of
+    /// the cosines is a square: Ω = 0, declined.)
+    #[inline]
+    fn solid_angle(&self) -> Option<(Rotation, f64)> {
+        let Corners { x0, x1, y0, y1, z0 } = *self;
+        let h = -z0;
+        let z2 = z0 * z0;
+        let r = |x: f64, y: f64| (x * x + y * y + z2).sqrt();
+        let r01 = rotate((x1 * y0, h * r(x1, y0)), (-x1 * y1, h * r(x1, y1)));
+        let r23 = rotate((x0 * y1, h * r(x0, y1)), (-x0 * y0, h * r(x0, y0)));
+        let (c, s) = rotate(r01, r23);
+        let g = s.atan2(c);
+        let solid_angle = if g < 0.0 { g + 2.0 * PI } else { g };
+        (MIN_SOLID_ANGLE..=MAX_SOLID_ANGLE)
+            .contains(&solid_angle)
+            .then_some((r23, solid_angle))
+    }
 }
 
 impl SphericalRectangle {
@@ -73,48 +138,30 @@ impl SphericalRectangle {
     /// beside the rectangle and to 2π over it) or not finite.
     #[inline]
     pub fn new(rect: &RectangleFrame, o: Vec3) -> Option<Self> {
-        let d = rect.corner - o.as_dvec3();
-        let (x0, y0) = (d.dot(rect.x), d.dot(rect.y));
-        // the sign of z does not matter: the rectangle is put at negative z
-        let z0 = -d.dot(rect.z).abs();
-        let (x1, y1) = (x0 + rect.len_x, y0 + rect.len_y);
-        // The edge planes through o (eq. 2) have the normals n0 ∝ (0, z0, −y0), n1 ∝ (−z0, 0, x1),
-        // n2 ∝ (0, −z0, y1), n3 ∝ (z0, 0, −x0), and the interior angle γ between consecutive ones (eq. 3)
-        // has cos γ = −n_a · n_b and sin γ = |n_a × n_b|. With these normals both take a closed form: at the
-        // corner (x_i, y_j), cos γ ∝ ±x_i y_j and sin γ ∝ |z0| r_ij, r_ij the corner's distance from o (the
-        // common factor |n_a||n_b| cancels in atan2). Only the sums γ0 + γ1 and γ2 + γ3 enter (Ω = Σγ − 2π,
-        // k = 2π − γ2 − γ3): each pair is added as a product of rotations and its angle, in [0, 2π), taken
-        // by one atan2. Two atan2 and four square roots instead of four normalizations and four acos, with
-        // no loss of precision near γ = 0 or π.
-        let h = -z0;
-        let z2 = z0 * z0;
-        let r = |x: f64, y: f64| (x * x + y * y + z2).sqrt();
-        let pair_sum = |(c1, s1): (f64, f64), (c2, s2): (f64, f64)| {
-            let g = (s1 * c2 + c1 * s2).atan2(c1 * c2 - s1 * s2);
-            if g < 0.0 {
-                g + 2.0 * PI
-            } else {
-                g
-            }
-        };
-        let g01 = pair_sum((x1 * y0, h * r(x1, y0)), (-x1 * y1, h * r(x1, y1)));
-        let g23 = pair_sum((x0 * y1, h * r(x0, y1)), (-x0 * y0, h * r(x0, y0)));
-        let k = 2.0 * PI - g23;
-        let solid_angle = g01 - k;
-        if !(MIN_SOLID_ANGLE..=MAX_SOLID_ANGLE).contains(&solid_angle) {
-            return None;
-        }
+        let c = Corners::new(rect, o);
+        let (r23, solid_angle) = c.solid_angle()?;
+        // k = 2π − (γ2 + γ3): its cosine and sine are those of the rotation r23, the second negated
+        let inv = 1.0 / (r23.0 * r23.0 + r23.1 * r23.1).sqrt();
+        let z2 = c.z0 * c.z0;
         Some(SphericalRectangle {
-            x0,
-            x1,
-            y0,
-            y1,
-            z0,
-            b0: -y0 / (z2 + y0 * y0).sqrt(),
-            b1: y1 / (z2 + y1 * y1).sqrt(),
-            k,
+            x0: c.x0,
+            x1: c.x1,
+            y0: c.y0,
+            y1: c.y1,
+            z0: c.z0,
+            b0: -c.y0 / (z2 + c.y0 * c.y0).sqrt(),
+            b1: c.y1 / (z2 + c.y1 * c.y1).sqrt(),
+            cos_k: r23.0 * inv,
+            sin_k: -r23.1 * inv,
             solid_angle,
         })
+    }
+
+    /// The solid angle of `rect` seen from `o`, where [`Self::new`] would accept it (the same value as
+    /// its [`Self::solid_angle`], bit for bit), without the rest of the set-up: for densities.
+    #[inline]
+    pub fn solid_angle_of(rect: &RectangleFrame, o: Vec3) -> Option<f64> {
+        Corners::new(rect, o).solid_angle().map(|(_, omega)| omega)
     }
 
     /// The solid angle (sr): the density of [`Self::sample`] is its inverse.
@@ -129,11 +176,13 @@ impl SphericalRectangle {
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec2 {
         let (u, v) = (u.x as f64, u.y as f64);
-        // the sub-rectangle [x0, xu] × [y0, y1] has solid angle u·Ω: eq. 4 solved for its edge's angle au
-        let au = u * self.solid_angle + self.k;
+        // the sub-rectangle [x0, xu] × [y0, y1] has solid angle u·Ω: eq. 4 solved for its edge's angle
+        // au = u·Ω + k, whose sine and cosine follow from those of u·Ω by the angle-addition formulas
+        let (su, cu) = (u * self.solid_angle).sin_cos();
+        let s = su * self.cos_k + cu * self.sin_k;
+        let c = cu * self.cos_k - su * self.sin_k;
         // cos γ_u of the paper, written without the division by sin(au) (so au = π gives no 0 · ∞):
         // fu = (cos au · b0 − b1) / sin au, cu = sign(fu) / sqrt(fu² + b0²)
-        let (s, c) = au.sin_cos();
         let num = c * self.b0 - self.b1;
         let den = (num * num + self.b0 * self.b0 * s * s).sqrt();
         let cu = if den > 0.0 {

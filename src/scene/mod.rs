@@ -179,11 +179,17 @@ impl Scene {
                 let ng = s.normal_at(p);
                 let shape_id = self.sphere_shape[i as usize];
                 let shape = &self.shapes[shape_id as usize];
+                // the spherical coordinates only where the material reads them (see `SurfaceInteraction::uv`)
+                let uv = if self.materials[shape.material as usize].reads_uv() {
+                    s.uv(p)
+                } else {
+                    Vec2::ZERO
+                };
                 SurfaceInteraction {
                     p,
                     ng,
                     shading: Frame::from_normal_tangent(ng, s.dpdu(p)),
-                    uv: s.uv(p),
+                    uv,
                     shape: shape_id,
                     light: shape.emission.map(|_| shape.first_light),
                     t: hit.t,
