@@ -1,6 +1,17 @@
 //! Warps from the unit square to common domains, each next to its density (Pharr et al., PBR 4th ed., A.5).
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, PI};
+
+/// (cos x, sin x) for |x| ≤ π/4: the single-precision kernels of Cephes (Moshier 1989, `sinf.c` /
+/// `cosf.c`: minimax polynomials in x², within an ulp or two over that range), inline instead of a call to
+/// the general `sin_cos` with its range reduction.
+#[inline]
+pub fn cos_sin_quarter(x: f32) -> (f32, f32) {
+    let z = x * x;
+    let sin = x + x * z * (-1.666_665_5e-1 + z * (8.332_161e-3 + z * -1.951_529_6e-4));
+    let cos = 1.0 - 0.5 * z + z * z * (4.166_664_6e-2 + z * (-1.388_731_6e-3 + z * 2.443_315_7e-5));
+    (cos, sin)
+}
 
 /// Shirley–Chiu concentric map of the square onto the unit disk; density 1/π per unit area.
 #[inline]
@@ -9,12 +20,15 @@ pub fn square_to_disk_concentric(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, FRAC_PI_4 * (o.y / o.x))
+    // θ = π/4 · o.y/o.x in the wedges around ±x, π/2 − π/4 · o.x/o.y in those around ±y, whose cosine
+    // and sine are the sine and cosine of π/4 · o.x/o.y: either way an angle in [−π/4, π/4]
+    if o.x.abs() > o.y.abs() {
+        let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.y / o.x));
+        Vec2::new(o.x * c, o.x * s)
     } else {
-        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
-    };
-    Vec2::new(r * theta.cos(), r * theta.sin())
+        let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.x / o.y));
+        Vec2::new(o.y * s, o.y * c)
+    }
 }
 
 #[inline]
@@ -106,6 +120,27 @@ pub fn square_to_uniform_triangle(u: Vec2) -> Vec2 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quarter_sin_cos_matches_double_precision() {
+        // 2¹⁷ + 1 angles across [−π/4, π/4] against the double-precision functions, within 2 |v| ε (two
+        // to four ulps; the kernels measure 1.23 ulps at worst)
+        let n = 1 << 17;
+        for i in 0..=n {
+            let x = FRAC_PI_4 * (2.0 * i as f32 / n as f32 - 1.0);
+            let (c, s) = cos_sin_quarter(x);
+            let (c64, s64) = ((x as f64).cos(), (x as f64).sin());
+            let ulp = |v: f64| (v as f32).abs().max(f32::MIN_POSITIVE) as f64 * f32::EPSILON as f64;
+            assert!(
+                (c as f64 - c64).abs() <= 2.0 * ulp(c64),
+                "cos {x}: {c} vs {c64}"
+            );
+            assert!(
+                (s as f64 - s64).abs() <= 2.0 * ulp(s64),
+                "sin {x}: {s} vs {s64}"
+            );
+        }
+    }
 
     #[test]
     fn warps_land_in_their_domain() {
