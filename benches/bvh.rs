@@ -15,12 +15,22 @@
 //! Driver mode, without criterion, for callgrind and side-by-side timing of two builds:
 //! `VEACH_BVH_DRIVER=camera,incoherent,occlusion [VEACH_BVH_RAYS=N] [VEACH_BVH_REPEAT=R]
 //! target/release/deps/bvh-HASH` traces the first N rays of each named set R times on the calling thread
-//! (no rayon) and prints, per pass, the thread's CPU time as M rays per CPU-second and a checksum of the
-//! results (hit count and sum of distances, which two correct builds must agree on). The set `offset`
+//! (no rayon) and prints the kernel, the build time of the `Accel` (wall and process CPU time), then, per pass,
+//! the thread's CPU time as M rays per CPU-second and a checksum of the
+//! results (hit count and sum of distances, which two correct builds must agree on). The set
+//! `occlusion-closest` traces closest hits (not `any_hit`) on the occlusion rays. The set `offset`
 //! times only `offset_ray_origin` on the occlusion rays' origins, the shadow-ray set-up outside the BVH. Under callgrind,
 //! `--collect-atstart=no --toggle-collect='bvh::driver_*'` counts only the ray kernels.
 //!
-//! Both modes use the traversal kernel `Accel::new` picks (AVX2 where the CPU has it); `VEACH_BVH_KERNEL=baseline`
+//! Dump mode, for benches/embree (the same mesh and rays traced by Embree 3): `VEACH_BVH_DUMP=DIR
+//! target/release/deps/bvh-HASH` writes into DIR, little-endian, `vertices.f32` (x, y, z of every mesh vertex),
+//! `indices.u32` (three vertex indices per triangle), exactly as given to `Accel::new`, and `camera.rays`,
+//! `incoherent.rays`, `occlusion.rays` (seven f32 per ray: origin, direction, t_max), then traces every set on
+//! the calling thread and writes its checksums to `checksums.txt` (lines `SET hits N sum_t T` for closest hits,
+//! `occlusion blocked N` for `any_hit`, and `occlusion-closest hits N sum_t T`, closest hits on the occlusion
+//! rays).
+//!
+//! All modes use the traversal kernel `Accel::new` picks (AVX2 where the CPU has it); `VEACH_BVH_KERNEL=baseline`
 //! forces the SSE2 baseline (the driver prints which kernel ran).
 #[macro_use]
 mod common;
@@ -184,19 +194,30 @@ fn driver_offset(rays: &[Ray]) -> f64 {
 
 /// CPU time of the calling thread.
 fn thread_cpu_time() -> f64 {
+    cpu_time(false)
+}
+
+/// CPU time of the whole process (`process`) or of the calling thread.
+fn cpu_time(process: bool) -> f64 {
     #[cfg(unix)]
     {
+        let id = if process {
+            libc::CLOCK_PROCESS_CPUTIME_ID
+        } else {
+            libc::CLOCK_THREAD_CPUTIME_ID
+        };
         let mut ts = libc::timespec {
             tv_sec: 0,
             tv_nsec: 0,
         };
         // SAFETY: `ts` is a valid, writable timespec and the clock id is a constant the platform defines.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        assert_eq!(rc, 0, "clock_gettime(CLOCK_THREAD_CPUTIME_ID) failed");
+        let rc = unsafe { libc::clock_gettime(id, &mut ts) };
+        assert_eq!(rc, 0, "clock_gettime({id}) failed");
         ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
     }
     #[cfg(not(unix))]
     {
+        let _ = process;
         panic!("the BVH driver needs a Unix system (clock_gettime)")
     }
 }
@@ -213,16 +234,20 @@ fn driver(kinds: &str) {
         .and_then(|v| v.parse().ok())
         .unwrap_or(1);
     let mesh = bumpy_sphere();
+    let (t0, c0) = (Instant::now(), cpu_time(true));
     let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
+    let (wall, cpu) = (t0.elapsed().as_secs_f64(), cpu_time(true) - c0);
     let b = accel.bounds();
     println!("kernel: {:?}", accel.kernel());
+    println!("build: {wall:.3} s ({cpu:.3} CPU-s)");
     for kind in kinds.split(',') {
         let rays = match kind {
             "camera" => camera_rays(),
             "incoherent" => incoherent_rays(b.min, b.max),
-            "occlusion" | "offset" => shadow_rays(b.min, b.max),
+            "occlusion" | "occlusion-closest" | "offset" => shadow_rays(b.min, b.max),
             _ => panic!(
-                "VEACH_BVH_DRIVER: unknown ray set {kind:?} (camera, incoherent, occlusion, offset)"
+                "VEACH_BVH_DRIVER: unknown ray set {kind:?} \
+                 (camera, incoherent, occlusion, occlusion-closest, offset)"
             ),
         };
         let rays = &rays[..n];
@@ -245,7 +270,71 @@ fn driver(kinds: &str) {
     }
 }
 
+/// Appends the little-endian bytes of `values` to `out`.
+fn put_f32s(out: &mut Vec<u8>, values: impl IntoIterator<Item = f32>) {
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// The dump mode described in the module documentation.
+fn dump(dir: &str) {
+    let dir = std::path::Path::new(dir);
+    std::fs::create_dir_all(dir).expect("VEACH_BVH_DUMP: create the directory");
+    let write = |name: &str, bytes: &[u8]| {
+        std::fs::write(dir.join(name), bytes)
+            .unwrap_or_else(|e| panic!("VEACH_BVH_DUMP: {name}: {e}"));
+    };
+    let mesh = bumpy_sphere();
+    let accel = Accel::new(std::slice::from_ref(&mesh), &[]);
+    let b = accel.bounds();
+    let mut bytes = Vec::new();
+    put_f32s(&mut bytes, mesh.positions.iter().flat_map(|p| p.to_array()));
+    write("vertices.f32", &bytes);
+    bytes.clear();
+    for i in mesh.indices.iter().flatten() {
+        bytes.extend_from_slice(&i.to_le_bytes());
+    }
+    write("indices.u32", &bytes);
+    let mut checks = format!(
+        "kernel {:?}\nvertices {}\ntriangles {}\n",
+        accel.kernel(),
+        mesh.positions.len(),
+        mesh.indices.len()
+    );
+    let sets = [
+        ("camera", camera_rays()),
+        ("incoherent", incoherent_rays(b.min, b.max)),
+        ("occlusion", shadow_rays(b.min, b.max)),
+    ];
+    for (name, rays) in &sets {
+        bytes.clear();
+        for r in rays {
+            put_f32s(&mut bytes, r.o.to_array());
+            put_f32s(&mut bytes, r.d.to_array());
+            put_f32s(&mut bytes, [r.t_max]);
+        }
+        write(&format!("{name}.rays"), &bytes);
+        if *name == "occlusion" {
+            let blocked = driver_any(&accel, rays);
+            let (hits, t) = driver_closest(&accel, rays);
+            checks += &format!("{name} blocked {blocked}\n");
+            checks += &format!("{name}-closest hits {hits} sum_t {t:.9}\n");
+        } else {
+            let (hits, t) = driver_closest(&accel, rays);
+            checks += &format!("{name} hits {hits} sum_t {t:.9}\n");
+        }
+    }
+    write("checksums.txt", checks.as_bytes());
+    print!("{checks}");
+    println!("dumped to {}", dir.display());
+}
+
 fn bench_bvh<M: Measurement>(c: &mut Criterion<M>) {
+    if let Ok(dir) = std::env::var("VEACH_BVH_DUMP") {
+        dump(&dir);
+        std::process::exit(0);
+    }
     if let Ok(kinds) = std::env::var("VEACH_BVH_DRIVER") {
         driver(&kinds);
         std::process::exit(0);
