@@ -85,6 +85,16 @@ def checksum_values(check):
     return (int(m.group(1)), None) if m else (None, None)
 
 
+def build_cpu(header):
+    """The build's CPU seconds in a driver's header lines (veach `build: W s (C CPU-s)`, Embree `build W s
+    (C CPU-s, ...`)."""
+    for line in header:
+        m = re.search(r"build:? [0-9.]+ s \(([0-9.]+) CPU-s", line)
+        if m:
+            return float(m.group(1))
+    return None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--rounds", type=int, default=5)
@@ -133,11 +143,12 @@ def main():
             print(f"round {r + 1} {name} ({wall:.1f} s): "
                   + ", ".join(f"{k} {v[0]:.3f}" for k, v in figures.items()), flush=True)
     elapsed = time.time() - t_start
+    started = time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(t_start))
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
                             text=True).stdout.strip()
     print()
-    print(f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, commit {commit}, {platform.node()}, "
+    print(f"{started}, commit {commit}, {platform.node()}, "
           f"{args.rounds} rounds x {args.repeat} passes, {elapsed:.0f} s, load average "
           f"{' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     print("veach: " + "; ".join(headers["veach"][0]))
@@ -171,6 +182,17 @@ def main():
             table.setdefault(s, {})[name] = {
                 "veach": v, "embree": e, "ratios": ratios, "veach_check": vcheck, "embree_check": echeck,
             }
+    builds = {name: [build_cpu(h) for h in headers[name]] for name in results}
+    v = builds["veach"]
+    for name, _ in configs:
+        e = builds[name]
+        if None in v or None in e:
+            continue
+        ratios = [b / a for a, b in zip(v, e)]
+        print(f"| build, CPU-s (ratio: Embree / veach CPU-s) | "
+              f"{statistics.median(v):.3f} ({min(v):.3f}-{max(v):.3f}) | {name[7:]} | {statistics.median(e):.3f} ({min(e):.3f}-{max(e):.3f}) | {min(ratios):.2f} | "
+              f"{statistics.median(ratios):.2f} | |")
+        table.setdefault("build", {})[name] = {"veach": v, "embree": e, "ratios": ratios}
     print()
     print("checksums:")
     for s in sets:

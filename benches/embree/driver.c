@@ -14,12 +14,13 @@
  * into an RTCRayHit, as veach's driver includes reading its Ray.
  *
  * Usage: driver DIR [--sets camera,incoherent,occlusion] [--repeat R] [--quality medium|high]
- *                   [--isa avx2|avx512|sse4.2|...] [--threads N] [--robust] [--verbose]
+ *                   [--isa avx2|avx512|sse4.2|...] [--threads N] [--robust] [--verbose] [--config STR]
  *        driver --version
  * --threads is the TBB thread count for the build (default 1; traversal always runs on the calling thread).
  * --isa caps the instruction set Embree selects (its `isa=` device option); by default it picks the best one
  * this CPU has. --robust sets RTC_SCENE_FLAG_ROBUST (watertight-ish, slower); the default, like Embree's, is off.
- * The MXCSR flush-to-zero and denormals-are-zero modes are set, as Embree's documentation recommends.
+ * --verbose prints Embree's device information (verbose=1); --config appends STR to the device configuration
+ * string (e.g. `--config verbose=2` also prints the BVH Embree builds). The MXCSR flush-to-zero and denormals-are-zero modes are set, as Embree's documentation recommends.
  *
  * Embree API: https://github.com/embree/embree/blob/v3.13.5/doc/src/api.md (public documentation).
  */
@@ -144,6 +145,7 @@ int main(int argc, char **argv) {
     const char *sets = "camera,incoherent,occlusion";
     const char *quality = "medium";
     const char *isa = NULL;
+    const char *extra = NULL;
     int repeat = 1;
     int threads = 1;
     int robust = 0;
@@ -165,6 +167,8 @@ int main(int argc, char **argv) {
             quality = v, i++;
         } else if (v && !strcmp(a, "--isa")) {
             isa = v, i++;
+        } else if (v && !strcmp(a, "--config")) {
+            extra = v, i++;
         } else if (v && !strcmp(a, "--threads")) {
             threads = atoi(v), i++;
         } else if (a[0] != '-' && !dir) {
@@ -175,7 +179,7 @@ int main(int argc, char **argv) {
     }
     if (!dir && verbose != -1) {
         die("usage: driver DIR [--sets LIST] [--repeat R] [--quality medium|high] [--isa ISA] "
-            "[--threads N] [--robust] [--verbose]%s", "");
+            "[--threads N] [--robust] [--verbose] [--config STR]%s", "");
     }
     if (repeat < 1 || threads < 1) {
         die("--repeat and --threads must be at least 1%s", "");
@@ -183,9 +187,9 @@ int main(int argc, char **argv) {
     _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
     _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
 
-    char config[256];
-    snprintf(config, sizeof config, "threads=%d,verbose=%d%s%s", threads, verbose != 0 ? 1 : 0,
-             isa ? ",isa=" : "", isa ? isa : "");
+    char config[512];
+    snprintf(config, sizeof config, "threads=%d,verbose=%d%s%s%s%s", threads, verbose != 0 ? 1 : 0,
+             isa ? ",isa=" : "", isa ? isa : "", extra ? "," : "", extra ? extra : "");
     RTCDevice device = rtcNewDevice(config);
     if (!device) {
         die("rtcNewDevice(\"%s\") failed", config);
