@@ -78,8 +78,9 @@ static void *read_file(const char *dir, const char *name, size_t *bytes) {
     return buf;
 }
 
-/* Closest hits of `n` rays (7 floats each): hit count and sum of hit distances. */
-static void trace_closest(RTCScene scene, const float *rays, size_t n, size_t *hits, double *sum_t) {
+/* Closest hits of `n` rays (7 floats each): hit count and sum of hit distances. Not inlined, so that callgrind's
+ * --toggle-collect='trace_*' can count only the ray loops. */
+__attribute__((noinline)) static void trace_closest(RTCScene scene, const float *rays, size_t n, size_t *hits, double *sum_t) {
     struct RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     size_t h = 0;
@@ -112,7 +113,7 @@ static void trace_closest(RTCScene scene, const float *rays, size_t n, size_t *h
 }
 
 /* Blocked segments of `n` rays. */
-static size_t trace_occluded(RTCScene scene, const float *rays, size_t n) {
+__attribute__((noinline)) static size_t trace_occluded(RTCScene scene, const float *rays, size_t n) {
     struct RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     size_t blocked = 0;
