@@ -62,6 +62,8 @@ pub struct Joined {
     pub raster: Option<Vec2>,
     /// s ≥ 1: what the MIS weight can reuse of the evaluation of f.
     pub dirs: Option<JoinDirections>,
+    /// s, t ≥ 2: |d|² of the joining segment d = z_s − z_{s−1}, with `dirs.w` = d / |d|.
+    pub dist2: Option<f32>,
 }
 
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
@@ -117,6 +119,7 @@ pub fn connect_into(
             resampled: false,
             raster: None,
             dirs: None,
+            dist2: None,
         });
     }
     if t == 1 {
@@ -161,6 +164,7 @@ pub fn connect_into(
                 a: pair_a,
                 b: None,
             }),
+            dist2: None,
         });
     }
     let b = &cam[t - 1];
@@ -204,6 +208,7 @@ pub fn connect_into(
                 a: None,
                 b: pair_b,
             }),
+            dist2: None,
         });
     }
     // s, t ≥ 2: a visibility ray between the two ends and the generalized geometry term
@@ -243,5 +248,6 @@ pub fn connect_into(
             a: pair_a,
             b: pair_b,
         }),
+        dist2: Some(dist2),
     })
 }

@@ -85,6 +85,16 @@ fn ratio(num: f32, den: f32) -> f64 {
     }
 }
 
+/// A density leaving `from` toward `to` across the joining segment, in area measure at `to`: with the
+/// segment's unit direction from `from` to `to` and squared length if `connect` measured them.
+#[inline(always)]
+fn across(from: &Vertex, pdf: f32, to: &Vertex, segment: Option<(glam::Vec3, f32)>) -> f32 {
+    match segment {
+        Some((w, dist2)) => from.convert_density_along(pdf, to, w, dist2),
+        None => from.convert_density(pdf, to),
+    }
+}
+
 /// The partial sums of one camera and one light subpath, for one heuristic.
 #[derive(Default)]
 pub struct MisPrefixes {
@@ -166,7 +176,9 @@ impl MisPrefixes {
 /// endpoint `sampled` (the lens point for t = 1, the next-event light point for s = 1) in place of
 /// `cam[0]` / `light[0]`. `pre` must hold the partial sums of exactly these subpaths for `heuristic`.
 /// `dirs`, if given, is the direction and the BSDF pairs with which the connection evaluated f: the four
-/// densities it changes are then read from those pairs (None: from the vertices' positions).
+/// densities it changes are then read from those pairs (None: from the vertices' positions); `join_dist2`,
+/// if given with `dirs` for s, t ≥ 2, is |z_s − z_{s−1}|² and `dirs.w` that difference divided by its
+/// length, as `connect` computes them, and the densities are converted across the segment with them.
 /// Inlined into `bdpt::sample`'s loop over (s, t), its one caller in rendering (see
 /// [`super::connect::connect_into`]).
 #[allow(clippy::too_many_arguments)]
@@ -180,6 +192,7 @@ pub fn weight(
     t: usize,
     sampled: Option<&Vertex>,
     dirs: Option<&JoinDirections>,
+    join_dist2: Option<f32>,
     heuristic: MisHeuristic,
 ) -> f32 {
     assert!(
@@ -230,6 +243,12 @@ pub fn weight(
         (Some(_), Some(d)) => Some(d.w),
         _ => a.map(|a| (b.p - a.p).normalize()),
     };
+    // the joining segment as `connect` measured it (s, t ≥ 2: w_ab = d / |d| for d = z_s − z_{s−1}), for
+    // converting the densities across it without measuring it again
+    let join = match (w_ab, join_dist2) {
+        (Some(w), Some(dist2)) if s >= 2 && t >= 2 => Some((w, dist2)),
+        _ => None,
+    };
     // The four densities the connection changes, two BSDF evaluations: `SurfaceBsdf::pdf` returns the
     // density of the reverse direction in the adjoint mode with the forward one, so a's call in importance
     // mode gives p_L(z_s) and p_C(z_{s−2}), b's call in radiance mode p_C(z_{s−1}) and p_L(z_{s+1}) (the walk
@@ -266,7 +285,7 @@ pub fn weight(
         let pl_b = match (s, a, a_fwd) {
             (0, _, _) => 1.0, // z_0's own density enters through λ
             (1, _, _) => end.p_l1,
-            (_, Some(a), Some(pdf)) => a.convert_density(pdf, b),
+            (_, Some(a), Some(pdf)) => across(a, pdf, b, join),
             _ => b.pdf_rev,
         };
         let r1 = ratio(pl_b, b.pdf_fwd);
@@ -281,7 +300,7 @@ pub fn weight(
             let y = &cam[t - 2];
             let pl_y = match (s, b_rev) {
                 (0, _) => end.p_l1,
-                (_, Some(pdf)) => b.convert_density(pdf, y),
+                (_, Some(pdf)) => b.convert_density_to_prev(pdf, y),
                 _ => y.pdf_rev,
             };
             let r12 = r1 * ratio(pl_y, y.pdf_fwd);
@@ -298,7 +317,7 @@ pub fn weight(
     // --- light side: strategies i < s, which take x_{s−1}, x_{s−2}, … from the camera side ---
     if let Some(a) = a {
         // p_C(z_{s−1}): generated from z_s (nothing generates it from a light)
-        let pc_a = b_fwd.map_or(0.0, |pdf| b.convert_density(pdf, a));
+        let pc_a = b_fwd.map_or(0.0, |pdf| across(b, pdf, a, join.map(|(w, d2)| (-w, d2))));
         let p_light = |m: usize| match m {
             0 => 1.0,
             1 => end.p_l1,
@@ -313,7 +332,7 @@ pub fn weight(
         } else {
             // p_C(z_{s−2}): generated from z_{s−1}, reached from z_s
             let x = &light[s - 2];
-            let pc_x = a_rev.map_or(x.pdf_rev, |pdf| a.convert_density(pdf, x));
+            let pc_x = a_rev.map_or(x.pdf_rev, |pdf| a.convert_density_to_prev(pdf, x));
             if !delta(s - 2) {
                 sum += h(l1 * end.lambda(s - 1, k) / own);
             }

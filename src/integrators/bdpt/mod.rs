@@ -94,6 +94,7 @@ pub fn weight_of_join(
         t,
         sampled,
         dirs,
+        None,
         settings.mis,
     )
 }
@@ -210,7 +211,20 @@ pub fn sample(
                 continue;
             };
             let sampled = conn.resampled.then_some(&endpoint);
-            let w = weight_of_join(scene, settings, &buf, s, t, sampled, conn.dirs.as_ref());
+            // with the joining segment as `connect` measured it (bit for bit the densities
+            // `weight_of_join` would convert from the positions)
+            let w = mis_recursive::weight(
+                scene,
+                &buf.light,
+                &buf.cam,
+                &buf.prefixes,
+                s,
+                t,
+                sampled,
+                conn.dirs.as_ref(),
+                conn.dist2,
+                settings.mis,
+            );
             let c = conn.c * w;
             ts.trace(|| {
                 let to = conn

@@ -52,11 +52,10 @@ pub fn random_walk(
         let bsdf = scene.bsdf(&si, wo);
         let mut v = Vertex::surface(&si, bsdf, wo, beta);
         let prev = path.last().expect("walk starts from an endpoint");
-        v.pdf_fwd = if fwd_is_delta {
-            DELTA_DENSITY
-        } else {
-            prev.convert_density(pdf_fwd, &v)
-        };
+        // the segment's geometry is measured once, for this density and for the reverse one below (and the
+        // MIS weights, which convert across it again)
+        let fwd = v.measure_from(prev, pdf_fwd);
+        v.pdf_fwd = if fwd_is_delta { DELTA_DENSITY } else { fwd };
         path.push(v);
         bounces += 1;
         if bounces >= max_new {
@@ -73,7 +72,7 @@ pub fn random_walk(
         let rev = if bs.delta {
             DELTA_DENSITY
         } else {
-            path[n - 1].convert_density(bs.pdf_rev, &path[n - 2])
+            path[n - 1].convert_density_to_prev(bs.pdf_rev, &path[n - 2])
         };
         path[n - 2].pdf_rev = rev;
         path[n - 1].delta = bs.delta;

@@ -52,6 +52,11 @@ pub struct Vertex {
     /// plastic). Set per sample, so a BSDF with both kinds of lobes is delta on some paths and not others;
     /// strategies connecting at a delta vertex cannot build the path.
     pub delta: bool,
+    /// For a vertex made by the random walk: the geometry of the segment from the previous vertex of its
+    /// subpath, measured once when the walk made it (see [`Vertex::convert_density_to_prev`]): the squared
+    /// distance, and |cos| at the previous vertex toward this one (1 at a point light). 0 on endpoints.
+    pub prev_dist2: f32,
+    pub prev_cos: f32,
 }
 
 impl Vertex {
@@ -66,6 +71,8 @@ impl Vertex {
             pdf_rev: 0.0,
             infinite: false,
             delta: false,
+            prev_dist2: 0.0,
+            prev_cos: 0.0,
         }
     }
 
@@ -80,6 +87,8 @@ impl Vertex {
             pdf_rev: 0.0,
             infinite: false,
             delta: false,
+            prev_dist2: 0.0,
+            prev_cos: 0.0,
         }
     }
 
@@ -113,6 +122,8 @@ impl Vertex {
             pdf_rev: 0.0,
             infinite: false,
             delta: false,
+            prev_dist2: 0.0,
+            prev_cos: 0.0,
         }
     }
 
@@ -138,23 +149,73 @@ impl Vertex {
     /// density is that, projected along the parallel beam: p · |cos θ_next| (pbrt-v3 §16.3.2).
     #[inline]
     pub fn convert_density(&self, pdf_solid_angle: f32, next: &Vertex) -> f32 {
+        let d = next.p - self.p;
+        let dist2 = d.length_squared();
+        self.convert_density_along(pdf_solid_angle, next, d / dist2.sqrt(), dist2)
+    }
+
+    /// [`Self::convert_density`] across a segment already measured: `w` = d / |d| and `dist2` = |d|² for
+    /// d = `next.p` − `self.p` (or −d / |d| and the same `dist2` for d = `self.p` − `next.p`: the same
+    /// numbers, bit for bit, as negating a difference or a dot product is exact).
+    #[inline]
+    pub fn convert_density_along(
+        &self,
+        pdf_solid_angle: f32,
+        next: &Vertex,
+        w: Vec3,
+        dist2: f32,
+    ) -> f32 {
         if next.infinite {
             return pdf_solid_angle;
         }
         if self.infinite {
             return pdf_solid_angle * next.ng.dot(self.ng).abs();
         }
-        let d = next.p - self.p;
-        let dist2 = d.length_squared();
         if dist2 == 0.0 {
             return 0.0;
         }
         let cos = if next.ng == Vec3::ZERO {
             1.0
         } else {
-            (d / dist2.sqrt()).dot(next.ng).abs()
+            w.dot(next.ng).abs()
         };
         solid_angle_to_area(pdf_solid_angle, cos, dist2)
+    }
+
+    /// [`Self::convert_density`] toward `prev`, the vertex of its own subpath this one was reached from by the
+    /// random walk, from the segment's geometry the walk stored here (`prev_dist2`, `prev_cos`): the same
+    /// number without measuring the segment again.
+    #[inline]
+    pub fn convert_density_to_prev(&self, pdf_solid_angle: f32, prev: &Vertex) -> f32 {
+        if prev.infinite {
+            return pdf_solid_angle;
+        }
+        debug_assert!(
+            !self.infinite,
+            "the walk makes no vertex at infinity but a camera path's last"
+        );
+        if self.prev_dist2 == 0.0 {
+            return 0.0;
+        }
+        solid_angle_to_area(pdf_solid_angle, self.prev_cos, self.prev_dist2)
+    }
+
+    /// Measures the segment from `prev` (the walk's previous vertex) to this vertex once: returns the area
+    /// density at this vertex of `pdf_solid_angle` leaving `prev` (as `prev.convert_density(pdf, self)`)
+    /// and stores what [`Self::convert_density_to_prev`] needs.
+    #[inline]
+    pub fn measure_from(&mut self, prev: &Vertex, pdf_solid_angle: f32) -> f32 {
+        let d = self.p - prev.p;
+        let dist2 = d.length_squared();
+        let w = d / dist2.sqrt();
+        self.prev_dist2 = dist2;
+        // |cos| at prev seen from here: −w is this vertex's direction toward prev, |−w · n| = |w · n|
+        self.prev_cos = if prev.ng == Vec3::ZERO {
+            1.0
+        } else {
+            w.dot(prev.ng).abs()
+        };
+        prev.convert_density_along(pdf_solid_angle, self, w, dist2)
     }
 
     /// |cos| between `w` and the normal used in the geometry term: the shading normal on surfaces, the
