@@ -35,6 +35,15 @@ pub struct JoinDirections {
     pub b: Option<DirectionPair>,
 }
 
+impl JoinDirections {
+    /// A placeholder for a buffer [`connect_join`] writes to.
+    pub const NONE: JoinDirections = JoinDirections {
+        w: Vec3::ZERO,
+        a: None,
+        b: None,
+    };
+}
+
 /// f at `v` toward `w` in `mode`, with the prepared direction pair if `v` is a surface vertex (see
 /// [`Vertex::f`]).
 #[inline(always)]
@@ -60,8 +69,8 @@ pub struct Joined {
     /// s = 1 or t = 1: `endpoint` holds the resampled light point or lens point.
     pub resampled: bool,
     pub raster: Option<Vec2>,
-    /// s ≥ 1: what the MIS weight can reuse of the evaluation of f.
-    pub dirs: Option<JoinDirections>,
+    /// s ≥ 1: [`connect_join`]'s `dirs` argument holds what the MIS weight can reuse of the evaluation of f.
+    pub has_dirs: bool,
     /// s, t ≥ 2: |d|² of the joining segment d = z_s − z_{s−1}, with `dirs.w` = d / |d|.
     pub dist2: Option<f32>,
 }
@@ -78,12 +87,23 @@ pub fn connect(
     rays: &mut u64,
 ) -> Option<Connection> {
     let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
-    let j = connect_into(scene, light, cam, s, t, sampler, rays, &mut endpoint)?;
+    let mut dirs = JoinDirections::NONE;
+    let j = connect_join(
+        scene,
+        light,
+        cam,
+        s,
+        t,
+        sampler,
+        rays,
+        &mut endpoint,
+        &mut dirs,
+    )?;
     Some(Connection {
         c: j.c,
         sampled: j.resampled.then_some(endpoint),
         raster: j.raster,
-        dirs: j.dirs,
+        dirs: j.has_dirs.then_some(dirs),
     })
 }
 
@@ -103,6 +123,27 @@ pub fn connect_into(
     rays: &mut u64,
     endpoint: &mut Vertex,
 ) -> Option<Joined> {
+    let mut dirs = JoinDirections::NONE;
+    connect_join(scene, light, cam, s, t, sampler, rays, endpoint, &mut dirs)
+}
+
+/// [`connect_into`], also writing the joining direction and BSDF pairs (s ≥ 1, see [`Joined::has_dirs`])
+/// to `dirs`: like the endpoint, they are left in the caller's buffer rather than moved through the result
+/// (as an `Option<JoinDirections>` inside the returned `Joined`, moving them cost about 2 % of a BDPT
+/// sample's instructions, benches/README.md).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn connect_join(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    rays: &mut u64,
+    endpoint: &mut Vertex,
+    dirs: &mut JoinDirections,
+) -> Option<Joined> {
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
@@ -118,7 +159,7 @@ pub fn connect_into(
             c,
             resampled: false,
             raster: None,
-            dirs: None,
+            has_dirs: false,
             dist2: None,
         });
     }
@@ -155,15 +196,16 @@ pub fn connect_into(
             Rgb::splat(scene.camera.lens_area()),
             1.0 / scene.camera.lens_area(),
         );
+        *dirs = JoinDirections {
+            w: cs.wi,
+            a: pair_a,
+            b: None,
+        };
         return Some(Joined {
             c,
             resampled: true,
             raster: Some(cs.raster),
-            dirs: Some(JoinDirections {
-                w: cs.wi,
-                a: pair_a,
-                b: None,
-            }),
+            has_dirs: true,
             dist2: None,
         });
     }
@@ -199,15 +241,16 @@ pub fn connect_into(
             }
             x0
         };
+        *dirs = JoinDirections {
+            w: -ds.ls.wi,
+            a: None,
+            b: pair_b,
+        };
         return Some(Joined {
             c,
             resampled: true,
             raster: None,
-            dirs: Some(JoinDirections {
-                w: -ds.ls.wi,
-                a: None,
-                b: pair_b,
-            }),
+            has_dirs: true,
             dist2: None,
         });
     }
@@ -239,15 +282,16 @@ pub fn connect_into(
     if !scene.visible(a.p, a.ng, b.p, b.ng) {
         return None;
     }
+    *dirs = JoinDirections {
+        w,
+        a: pair_a,
+        b: pair_b,
+    };
     Some(Joined {
         c,
         resampled: false,
         raster: None,
-        dirs: Some(JoinDirections {
-            w,
-            a: pair_a,
-            b: pair_b,
-        }),
+        has_dirs: true,
         dist2: Some(dist2),
     })
 }

@@ -73,7 +73,7 @@ pub fn weight_with_endpoint(
 }
 
 /// [`weight_with_endpoint`] with the joining direction and BSDF pairs `dirs` of the connection (its
-/// [`connect::Joined::dirs`]), whose change of frame the densities then share with the evaluation of f
+/// [`connect::Connection::dirs`]), whose change of frame the densities then share with the evaluation of f
 /// (what the renderer calls).
 #[inline]
 pub fn weight_of_join(
@@ -176,6 +176,8 @@ pub fn sample(
     let record = ts.aux.enabled();
     // the resampled endpoint of s = 1 and t = 1, overwritten by each connection that resamples one
     let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
+    // and the joining direction and BSDF pairs of each connection, for its MIS weight
+    let mut dirs = connect::JoinDirections::NONE;
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
         // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
@@ -198,7 +200,7 @@ pub fn sample(
         let s_max = s_max.min((max_depth as usize + 1).saturating_sub(t));
         for s in s_min..=s_max {
             let k = s + t - 1;
-            let Some(conn) = connect::connect_into(
+            let Some(conn) = connect::connect_join(
                 scene,
                 &buf.light,
                 &buf.cam,
@@ -207,6 +209,7 @@ pub fn sample(
                 sampler,
                 &mut ts.rays,
                 &mut endpoint,
+                &mut dirs,
             ) else {
                 continue;
             };
@@ -221,7 +224,7 @@ pub fn sample(
                 s,
                 t,
                 sampled,
-                conn.dirs.as_ref(),
+                conn.has_dirs.then_some(&dirs),
                 conn.dist2,
                 settings.mis,
             );
