@@ -129,7 +129,7 @@ pub fn connect_into(
 
 /// [`connect_into`], also writing the joining direction and BSDF pairs (s ≥ 1, see [`Joined::has_dirs`])
 /// to `dirs`: like the endpoint, they are left in the caller's buffer rather than moved through the result
-/// (as an `Option<JoinDirections>` inside the returned `Joined`, moving them cost about 2 % of a BDPT
+/// (as an `Option<JoinDirections>` inside the returned `Joined`, moving them cost about 3 % of a BDPT
 /// sample's instructions, benches/README.md).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
