@@ -28,35 +28,60 @@ pub struct TriangleData {
 pub struct WatertightRay {
     o: Vec3,
     /// kx, ky, kz of the paper: the permuted axes; kz is the direction's largest |component|.
-    k: [usize; 3],
+    axes: Axes,
     /// Sx = dx/dz, Sy = dy/dz, Sz = 1/dz in the permuted axes.
     s: [f32; 3],
+}
+
+/// The six orders (kx, ky, kz) of the axes the watertight test can use, chosen once per ray: the triangle
+/// test is compiled once for each ([`watertight`]), so it reads the permuted vertex components from
+/// registers, without indexing the vertices at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Axes {
+    Yzx,
+    Zyx,
+    Zxy,
+    Xzy,
+    Xyz,
+    Yxz,
+}
+
+impl Axes {
+    /// (kx, ky, kz).
+    const fn k(self) -> [usize; 3] {
+        match self {
+            Axes::Yzx => [1, 2, 0],
+            Axes::Zyx => [2, 1, 0],
+            Axes::Zxy => [2, 0, 1],
+            Axes::Xzy => [0, 2, 1],
+            Axes::Xyz => [0, 1, 2],
+            Axes::Yxz => [1, 0, 2],
+        }
+    }
 }
 
 impl WatertightRay {
     #[inline(always)]
     pub fn new(o: Vec3, d: Vec3) -> Self {
         let a = d.abs();
-        let kz = if a.x > a.y {
+        // kz, then (kx, ky) = (kz + 1, kz + 2) mod 3, swapped if d[kz] < 0 to keep the winding (paper,
+        // Fig. 1); the test is two-sided, but this keeps U, V, W's signs meaningful
+        let axes = if a.x > a.y {
             if a.x > a.z {
-                0
+                [Axes::Yzx, Axes::Zyx][(d.x < 0.0) as usize]
             } else {
-                2
+                [Axes::Xyz, Axes::Yxz][(d.z < 0.0) as usize]
             }
         } else if a.y > a.z {
-            1
+            [Axes::Zxy, Axes::Xzy][(d.y < 0.0) as usize]
         } else {
-            2
+            [Axes::Xyz, Axes::Yxz][(d.z < 0.0) as usize]
         };
-        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
-        // keep the winding (paper, Fig. 1); the test is two-sided, but this keeps U, V, W's signs meaningful
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = axes.k();
         let dz = d[kz];
         WatertightRay {
             o,
-            k: [kx, ky, kz],
+            axes,
             s: [d[kx] / dz, d[ky] / dz, 1.0 / dz],
         }
     }
@@ -84,14 +109,32 @@ pub fn intersect_triangle_watertight(
     r: &WatertightRay,
     t_max: f32,
 ) -> Option<(f32, f32, f32)> {
-    let [kx, ky, kz] = r.k;
+    // One branch per triangle on the ray's axis order (the same for every triangle of a ray, so predicted).
+    match r.axes {
+        Axes::Yzx => watertight::<1, 2, 0>(tri, r, t_max),
+        Axes::Zyx => watertight::<2, 1, 0>(tri, r, t_max),
+        Axes::Zxy => watertight::<2, 0, 1>(tri, r, t_max),
+        Axes::Xzy => watertight::<0, 2, 1>(tri, r, t_max),
+        Axes::Xyz => watertight::<0, 1, 2>(tri, r, t_max),
+        Axes::Yxz => watertight::<1, 0, 2>(tri, r, t_max),
+    }
+}
+
+/// [`intersect_triangle_watertight`] for the axis order (KX, KY, KZ) of `r.axes`.
+#[inline(always)]
+fn watertight<const KX: usize, const KY: usize, const KZ: usize>(
+    tri: &TriangleData,
+    r: &WatertightRay,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    debug_assert_eq!(r.axes.k(), [KX, KY, KZ]);
     let [sx, sy, sz] = r.s;
     let a = (tri.v0 - r.o).to_array();
     let b = (tri.v1 - r.o).to_array();
     let c = (tri.v2 - r.o).to_array();
-    let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
-    let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
-    let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
+    let (ax, ay) = (a[KX] - sx * a[KZ], a[KY] - sy * a[KZ]);
+    let (bx, by) = (b[KX] - sx * b[KZ], b[KY] - sy * b[KZ]);
+    let (cx, cy) = (c[KX] - sx * c[KZ], c[KY] - sy * c[KZ]);
     let mut u = cx * by - cy * bx;
     let mut v = ax * cy - ay * cx;
     let mut w = bx * ay - by * ax;
@@ -108,7 +151,7 @@ pub fn intersect_triangle_watertight(
     if det == 0.0 {
         return None;
     }
-    let t_scaled = u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz]);
+    let t_scaled = u * (sz * a[KZ]) + v * (sz * b[KZ]) + w * (sz * c[KZ]);
     // t = T / det must be positive: T and det of one sign (the paper's deferred test, without the division)
     if (t_scaled <= 0.0 && det > 0.0) || (t_scaled >= 0.0 && det < 0.0) {
         return None;
