@@ -1,5 +1,5 @@
 use crate::math::Transform;
-use glam::{Vec2, Vec3};
+use glam::{Mat3A, Vec2, Vec3, Vec3A, Vec3Swizzles};
 
 /// A triangle mesh in world space. `normals` and `uvs`, when present, are per vertex and indexed like
 /// `positions` (OBJ files are loaded with a single index per vertex).
@@ -120,7 +120,12 @@ pub fn intersect_triangle_watertight(
     }
 }
 
-/// [`intersect_triangle_watertight`] for the axis order (KX, KY, KZ) of `r.axes`.
+/// [`intersect_triangle_watertight`] for the axis order (KX, KY, KZ) of `r.axes`. The three vertices are
+/// transposed into one vector per axis, (a, b, c)ₓ, (a, b, c)ᵧ, (a, b, c)_z, so the shear, the three edge
+/// functions and the scaled distance are each one vector operation per step (U, V, W in the lanes of one
+/// vector: the 2D cross products of rotated lanes). Every lane does the scalar formulas' operations in
+/// their order (no fused multiply-add), and the sums of lanes are taken in that order too, so the results
+/// are bitwise those of the scalar formulas written in the comments.
 #[inline(always)]
 fn watertight<const KX: usize, const KY: usize, const KZ: usize>(
     tri: &TriangleData,
@@ -129,29 +134,37 @@ fn watertight<const KX: usize, const KY: usize, const KZ: usize>(
 ) -> Option<(f32, f32, f32)> {
     debug_assert_eq!(r.axes.k(), [KX, KY, KZ]);
     let [sx, sy, sz] = r.s;
-    let a = (tri.v0 - r.o).to_array();
-    let b = (tri.v1 - r.o).to_array();
-    let c = (tri.v2 - r.o).to_array();
-    let (ax, ay) = (a[KX] - sx * a[KZ], a[KY] - sy * a[KZ]);
-    let (bx, by) = (b[KX] - sx * b[KZ], b[KY] - sy * b[KZ]);
-    let (cx, cy) = (c[KX] - sx * c[KZ], c[KY] - sy * c[KZ]);
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
+    let o = Vec3A::from(r.o);
+    // columns a = v0 − o, b = v1 − o, c = v2 − o; rows: one axis of all three
+    let m = Mat3A::from_cols(
+        Vec3A::from(tri.v0) - o,
+        Vec3A::from(tri.v1) - o,
+        Vec3A::from(tri.v2) - o,
+    )
+    .transpose();
+    let axis = [m.x_axis, m.y_axis, m.z_axis];
+    let z = axis[KZ];
+    // (ax, bx, cx) with ax = a[kx] − Sx a[kz], and (ay, by, cy) with ay = a[ky] − Sy a[kz]
+    let x = axis[KX] - Vec3A::splat(sx) * z;
+    let y = axis[KY] - Vec3A::splat(sy) * z;
+    // (u, v, w) = (cx by − cy bx, ax cy − ay cx, bx ay − by ax)
+    let mut uvw = x.zxy() * y.yzx() - y.zxy() * x.yzx();
+    if uvw.cmpeq(Vec3A::ZERO).any() {
         let f = |p: f32, q: f32, r: f32, s: f32| (p as f64 * q as f64 - r as f64 * s as f64) as f32;
-        u = f(cx, by, cy, bx);
-        v = f(ax, cy, ay, cx);
-        w = f(bx, ay, by, ax);
+        let ([ax, bx, cx], [ay, by, cy]) = (x.to_array(), y.to_array());
+        uvw = Vec3A::new(f(cx, by, cy, bx), f(ax, cy, ay, cx), f(bx, ay, by, ax));
     }
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+    if uvw.cmplt(Vec3A::ZERO).any() && uvw.cmpgt(Vec3A::ZERO).any() {
         return None;
     }
+    let [u, v, w] = uvw.to_array();
     let det = u + v + w;
     if det == 0.0 {
         return None;
     }
-    let t_scaled = u * (sz * a[KZ]) + v * (sz * b[KZ]) + w * (sz * c[KZ]);
+    // T = u (Sz a[kz]) + v (Sz b[kz]) + w (Sz c[kz])
+    let [tu, tv, tw] = (uvw * (Vec3A::splat(sz) * z)).to_array();
+    let t_scaled = tu + tv + tw;
     // t = T / det must be positive: T and det of one sign (the paper's deferred test, without the division)
     if (t_scaled <= 0.0 && det > 0.0) || (t_scaled >= 0.0 && det < 0.0) {
         return None;
