@@ -688,3 +688,121 @@ fn rays_through_shared_edges_of_closed_and_tessellated_meshes_hit() {
     };
     assert_all_hit(&s, &rays, "tessellated quad, rays through inner edges");
 }
+
+/// The watertight test as it was first written (branch `watertight`): the ray's axis permutation applied by
+/// indexing the vertex components at run time, scalar arithmetic. The reference for
+/// `intersect_triangle_matches_the_scalar_watertight_test_bitwise`.
+fn watertight_reference(
+    tri: &TriangleData,
+    o: Vec3,
+    d: Vec3,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    let a = d.abs();
+    let kz = if a.x > a.y {
+        if a.x > a.z {
+            0
+        } else {
+            2
+        }
+    } else if a.y > a.z {
+        1
+    } else {
+        2
+    };
+    let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+    if d[kz] < 0.0 {
+        std::mem::swap(&mut kx, &mut ky);
+    }
+    let dz = d[kz];
+    let (sx, sy, sz) = (d[kx] / dz, d[ky] / dz, 1.0 / dz);
+    let a = (tri.v0 - o).to_array();
+    let b = (tri.v1 - o).to_array();
+    let c = (tri.v2 - o).to_array();
+    let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
+    let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
+    let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
+    let mut u = cx * by - cy * bx;
+    let mut v = ax * cy - ay * cx;
+    let mut w = bx * ay - by * ax;
+    if u == 0.0 || v == 0.0 || w == 0.0 {
+        let f = |p: f32, q: f32, r: f32, s: f32| (p as f64 * q as f64 - r as f64 * s as f64) as f32;
+        u = f(cx, by, cy, bx);
+        v = f(ax, cy, ay, cx);
+        w = f(bx, ay, by, ax);
+    }
+    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+        return None;
+    }
+    let det = u + v + w;
+    if det == 0.0 {
+        return None;
+    }
+    let t_scaled = u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz]);
+    if (t_scaled <= 0.0 && det > 0.0) || (t_scaled >= 0.0 && det < 0.0) {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let t = t_scaled * inv;
+    if t > 0.0 && t < t_max {
+        Some((t, v * inv, w * inv))
+    } else {
+        None
+    }
+}
+
+#[test]
+fn intersect_triangle_matches_the_scalar_watertight_test_bitwise() {
+    // Random triangles; rays aimed at random points of them, at their vertices and edge midpoints (where
+    // an edge function may be exactly 0: the f64 fallback), just outside, along all six axes and from random points in random directions: every axis
+    // order of the test, hits and misses, and t_max below and above the hit.
+    let mut r = Sampler::new(7, 0, 0, 0);
+    let bits =
+        |h: Option<(f32, f32, f32)>| h.map(|(t, b1, b2)| (t.to_bits(), b1.to_bits(), b2.to_bits()));
+    let (mut hits, mut n) = (0, 0);
+    for i in 0..20_000 {
+        let c = rand_in(&mut r, Vec3::splat(-3.0), Vec3::splat(3.0));
+        let tri = TriangleData {
+            v0: c,
+            v1: c + rand_dir(&mut r),
+            v2: c + rand_dir(&mut r) * 0.5,
+        };
+        let (b1, b2) = match i % 6 {
+            0 => (0.0, 0.0),
+            1 => (0.5, 0.0),
+            2 => (0.5, 0.5),
+            3 => (1.0, 0.0),
+            4 => (1.2 * r.next_1d(), 0.3 * r.next_1d()),
+            _ => {
+                let b = veach::sampling::warp::square_to_uniform_triangle(r.next_2d());
+                (b.x, b.y)
+            }
+        };
+        let p = (1.0 - b1 - b2) * tri.v0 + b1 * tri.v1 + b2 * tri.v2;
+        let d = if i % 7 == 0 {
+            AXES[i % 6]
+        } else {
+            rand_dir(&mut r)
+        };
+        let dist = 0.1 + 4.0 * r.next_1d();
+        let o = if i % 11 == 0 {
+            rand_in(&mut r, Vec3::splat(-4.0), Vec3::splat(4.0))
+        } else {
+            p - dist * d
+        };
+        for t_max in [f32::INFINITY, dist, 0.5 * dist] {
+            let want = watertight_reference(&tri, o, d, t_max);
+            let got = intersect_triangle(&tri, o, d, t_max);
+            assert_eq!(
+                bits(got),
+                bits(want),
+                "ray {o} + t {d}, t_max {t_max}, {tri:?}: {got:?}, reference {want:?}"
+            );
+            hits += want.is_some() as usize;
+            n += 1;
+        }
+    }
+    // t_max at half the distance misses by design, rays from random points (1 in 11) mostly miss, and
+    // one in six is aimed at b1 up to 1.2, partly outside (24 % hit in all)
+    assert!(hits > n / 6 && hits < n / 2, "{hits} of {n} hit");
+}
