@@ -1,5 +1,5 @@
 use crate::math::Transform;
-use glam::{Vec2, Vec3};
+use glam::{Mat3A, Vec2, Vec3, Vec3A, Vec3Swizzles};
 
 /// A triangle mesh in world space. `normals` and `uvs`, when present, are per vertex and indexed like
 /// `positions` (OBJ files are loaded with a single index per vertex).
@@ -28,35 +28,60 @@ pub struct TriangleData {
 pub struct WatertightRay {
     o: Vec3,
     /// kx, ky, kz of the paper: the permuted axes; kz is the direction's largest |component|.
-    k: [usize; 3],
+    axes: Axes,
     /// Sx = dx/dz, Sy = dy/dz, Sz = 1/dz in the permuted axes.
     s: [f32; 3],
+}
+
+/// The six orders (kx, ky, kz) of the axes the watertight test can use, chosen once per ray: the triangle
+/// test is compiled once for each ([`watertight`]), so it reads the permuted vertex components from
+/// registers, without indexing the vertices at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Axes {
+    Yzx,
+    Zyx,
+    Zxy,
+    Xzy,
+    Xyz,
+    Yxz,
+}
+
+impl Axes {
+    /// (kx, ky, kz).
+    const fn k(self) -> [usize; 3] {
+        match self {
+            Axes::Yzx => [1, 2, 0],
+            Axes::Zyx => [2, 1, 0],
+            Axes::Zxy => [2, 0, 1],
+            Axes::Xzy => [0, 2, 1],
+            Axes::Xyz => [0, 1, 2],
+            Axes::Yxz => [1, 0, 2],
+        }
+    }
 }
 
 impl WatertightRay {
     #[inline(always)]
     pub fn new(o: Vec3, d: Vec3) -> Self {
         let a = d.abs();
-        let kz = if a.x > a.y {
+        // kz, then (kx, ky) = (kz + 1, kz + 2) mod 3, swapped if d[kz] < 0 to keep the winding (paper,
+        // Fig. 1); the test is two-sided, but this keeps U, V, W's signs meaningful
+        let axes = if a.x > a.y {
             if a.x > a.z {
-                0
+                [Axes::Yzx, Axes::Zyx][(d.x < 0.0) as usize]
             } else {
-                2
+                [Axes::Xyz, Axes::Yxz][(d.z < 0.0) as usize]
             }
         } else if a.y > a.z {
-            1
+            [Axes::Zxy, Axes::Xzy][(d.y < 0.0) as usize]
         } else {
-            2
+            [Axes::Xyz, Axes::Yxz][(d.z < 0.0) as usize]
         };
-        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
-        // keep the winding (paper, Fig. 1); the test is two-sided, but this keeps U, V, W's signs meaningful
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let [kx, ky, kz] = axes.k();
         let dz = d[kz];
         WatertightRay {
             o,
-            k: [kx, ky, kz],
+            axes,
             s: [d[kx] / dz, d[ky] / dz, 1.0 / dz],
         }
     }
@@ -84,31 +109,62 @@ pub fn intersect_triangle_watertight(
     r: &WatertightRay,
     t_max: f32,
 ) -> Option<(f32, f32, f32)> {
-    let [kx, ky, kz] = r.k;
-    let [sx, sy, sz] = r.s;
-    let a = (tri.v0 - r.o).to_array();
-    let b = (tri.v1 - r.o).to_array();
-    let c = (tri.v2 - r.o).to_array();
-    let (ax, ay) = (a[kx] - sx * a[kz], a[ky] - sy * a[kz]);
-    let (bx, by) = (b[kx] - sx * b[kz], b[ky] - sy * b[kz]);
-    let (cx, cy) = (c[kx] - sx * c[kz], c[ky] - sy * c[kz]);
-    let mut u = cx * by - cy * bx;
-    let mut v = ax * cy - ay * cx;
-    let mut w = bx * ay - by * ax;
-    if u == 0.0 || v == 0.0 || w == 0.0 {
-        let f = |p: f32, q: f32, r: f32, s: f32| (p as f64 * q as f64 - r as f64 * s as f64) as f32;
-        u = f(cx, by, cy, bx);
-        v = f(ax, cy, ay, cx);
-        w = f(bx, ay, by, ax);
+    // One branch per triangle on the ray's axis order (the same for every triangle of a ray, so predicted).
+    match r.axes {
+        Axes::Yzx => watertight::<1, 2, 0>(tri, r, t_max),
+        Axes::Zyx => watertight::<2, 1, 0>(tri, r, t_max),
+        Axes::Zxy => watertight::<2, 0, 1>(tri, r, t_max),
+        Axes::Xzy => watertight::<0, 2, 1>(tri, r, t_max),
+        Axes::Xyz => watertight::<0, 1, 2>(tri, r, t_max),
+        Axes::Yxz => watertight::<1, 0, 2>(tri, r, t_max),
     }
-    if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+}
+
+/// [`intersect_triangle_watertight`] for the axis order (KX, KY, KZ) of `r.axes`. The three vertices are
+/// transposed into one vector per axis, (a, b, c)ₓ, (a, b, c)ᵧ, (a, b, c)_z, so the shear, the three edge
+/// functions and the scaled distance are each one vector operation per step (U, V, W in the lanes of one
+/// vector: the 2D cross products of rotated lanes). Every lane does the scalar formulas' operations in
+/// their order (no fused multiply-add), and the sums of lanes are taken in that order too, so the results
+/// are bitwise those of the scalar formulas written in the comments.
+#[inline(always)]
+fn watertight<const KX: usize, const KY: usize, const KZ: usize>(
+    tri: &TriangleData,
+    r: &WatertightRay,
+    t_max: f32,
+) -> Option<(f32, f32, f32)> {
+    debug_assert_eq!(r.axes.k(), [KX, KY, KZ]);
+    let [sx, sy, sz] = r.s;
+    let o = Vec3A::from(r.o);
+    // columns a = v0 − o, b = v1 − o, c = v2 − o; rows: one axis of all three
+    let m = Mat3A::from_cols(
+        Vec3A::from(tri.v0) - o,
+        Vec3A::from(tri.v1) - o,
+        Vec3A::from(tri.v2) - o,
+    )
+    .transpose();
+    let axis = [m.x_axis, m.y_axis, m.z_axis];
+    let z = axis[KZ];
+    // (ax, bx, cx) with ax = a[kx] − Sx a[kz], and (ay, by, cy) with ay = a[ky] − Sy a[kz]
+    let x = axis[KX] - Vec3A::splat(sx) * z;
+    let y = axis[KY] - Vec3A::splat(sy) * z;
+    // (u, v, w) = (cx by − cy bx, ax cy − ay cx, bx ay − by ax)
+    let mut uvw = x.zxy() * y.yzx() - y.zxy() * x.yzx();
+    if uvw.cmpeq(Vec3A::ZERO).any() {
+        let f = |p: f32, q: f32, r: f32, s: f32| (p as f64 * q as f64 - r as f64 * s as f64) as f32;
+        let ([ax, bx, cx], [ay, by, cy]) = (x.to_array(), y.to_array());
+        uvw = Vec3A::new(f(cx, by, cy, bx), f(ax, cy, ay, cx), f(bx, ay, by, ax));
+    }
+    if uvw.cmplt(Vec3A::ZERO).any() && uvw.cmpgt(Vec3A::ZERO).any() {
         return None;
     }
+    let [u, v, w] = uvw.to_array();
     let det = u + v + w;
     if det == 0.0 {
         return None;
     }
-    let t_scaled = u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz]);
+    // T = u (Sz a[kz]) + v (Sz b[kz]) + w (Sz c[kz])
+    let [tu, tv, tw] = (uvw * (Vec3A::splat(sz) * z)).to_array();
+    let t_scaled = tu + tv + tw;
     // t = T / det must be positive: T and det of one sign (the paper's deferred test, without the division)
     if (t_scaled <= 0.0 && det > 0.0) || (t_scaled >= 0.0 && det < 0.0) {
         return None;
