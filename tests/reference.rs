@@ -1238,8 +1238,8 @@ fn a_changed_mesh_file_is_another_scene() {
     std::fs::copy(scene_file("cornell-box.json"), &sc).unwrap();
     let scene_bytes = std::fs::read(&sc).unwrap();
 
-    // the committed references: a scene without other files hashes as before; one with them hashes
-    // differently, and the stored hash is its legacy (scene-file-only) hash
+    // the committed references name their scenes with the full hash (in the manifest and in their EXR
+    // headers); a scene without other files hashes as before the other files were hashed
     let manifest: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(
             Path::new(env!("CARGO_MANIFEST_DIR")).join("references/manifest.json"),
@@ -1252,7 +1252,11 @@ fn a_changed_mesh_file_is_another_scene() {
         let stored = r["scene_hash"].as_str().unwrap();
         let (_, inputs) = veach::cli::load_scene_with_inputs(&scene, None, &[]).unwrap();
         let h = veach::cli::SceneHash::new(&scene, &[], &inputs).unwrap();
-        assert_eq!(h.legacy, stored, "{}", scene.display());
+        assert_eq!(h.hash, stored, "{}", scene.display());
+        let exr = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("references")
+            .join(r["file"].as_str().unwrap());
+        assert_eq!(Reference::load(&exr).unwrap().identity.scene_hash, stored);
         assert_eq!(
             h.legacy,
             veach::reference::hash_bytes(&std::fs::read(&scene).unwrap())
