@@ -121,14 +121,17 @@ impl Material {
     }
 
     /// Whether [`Self::bsdf`] reads the interaction's surface coordinates (an image texture): where it
-    /// does not, [`crate::scene::Scene::interaction`] skips a sphere's (an atan2 and an acos).
+    /// does not, [`crate::scene::Scene::interaction`] skips a sphere's (an atan2 and an acos). Every kind is
+    /// listed, so that a kind given a texture later must decide here too.
     #[inline]
     pub fn reads_uv(&self) -> bool {
         match &self.kind {
             MaterialKind::Diffuse { albedo: t } | MaterialKind::Plastic { diffuse: t, .. } => {
                 !matches!(t, Texture::Constant(_))
             }
-            _ => false,
+            MaterialKind::Dielectric { .. }
+            | MaterialKind::ThinDielectric { .. }
+            | MaterialKind::Conductor { .. } => false,
         }
     }
 

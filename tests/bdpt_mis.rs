@@ -583,6 +583,8 @@ fn dirs_from_positions(a: &Vertex, b: &Vertex) -> connect::JoinDirections {
         w,
         a: pair(a, w),
         b: pair(b, -w),
+        // the joining segment is then measured from the positions too
+        dist2: None,
     }
 }
 

@@ -1,6 +1,8 @@
 //! `Scene::flat_frames`: the shading frames of triangles without vertex normals, made once at build, must
 //! be what `Scene::interaction` computes at the hit (bit for bit, so images do not change), must follow a
 //! quad's edges as derived by hand, and must not be used for a mesh whose normals changed after the build.
+//! (Also here: a sphere's surface coordinates reach a textured material, which `Scene::interaction` computes
+//! only where the material reads them.)
 //!
 //! Checked by breaking the cache on purpose: reading the frames of the next mesh fails
 //! `cached_frames_equal_the_frames_computed_at_the_hit`, and building them from the geometric normal with
@@ -168,4 +170,56 @@ fn normals_changed_after_the_build_are_not_shaded_flat() {
     assert!((flat.ng - n).length() < 1e-6);
     // the interpolated normal differs from the facet's, so the smooth frame was not reused
     assert!((smooth.shading.n - n).length() > 1e-3);
+}
+
+/// A sphere's surface coordinates reach a material that reads them: `Scene::interaction` computes them only
+/// for materials with an image texture (`Material::reads_uv`), so a textured sphere must get exactly
+/// `Sphere::uv` at the hit, and its BSDF the texture there; an untextured one gets zero (documented on
+/// `SurfaceInteraction::uv`). Fails if the sphere's uv is skipped for textured materials too.
+#[test]
+fn a_textured_sphere_gets_its_surface_coordinates() {
+    let text = r#"{
+ "camera": {"position": [0, 0, 4], "look_at": [0, 0, 0], "fov": 40, "resolution": [16, 16]},
+ "materials": {"checker": {"type": "diffuse", "albedo": {"texture": "textures/checker.png"}},
+               "plain": {"type": "diffuse", "albedo": [0.5, 0.5, 0.5]}},
+ "shapes": [
+  {"type": "sphere", "center": [-0.6, 0, 0], "radius": 0.5, "material": "checker"},
+  {"type": "sphere", "center": [0.6, 0, 0], "radius": 0.5, "material": "plain"}
+ ]
+}"#;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/uv-test.json");
+    let (scene, _) = veach::scene_file::load_json_str(text, &path).unwrap();
+    let mut sampler = Sampler::new(7, 0, 0, 0);
+    let (mut textured, mut plain) = (Vec::new(), 0);
+    for _ in 0..2000 {
+        let raster = Vec2::new(16.0, 16.0) * sampler.next_2d();
+        let ray = scene.camera.generate_ray(raster, Vec2::splat(0.5));
+        let Some(si) = scene.intersect(&ray) else {
+            continue;
+        };
+        // the left sphere is the textured one (the spheres are 0.2 apart, so x tells them apart)
+        if si.p.x < 0.0 {
+            let uv = scene.spheres[0].uv(si.p);
+            assert_eq!(si.uv, uv, "at {}", si.p);
+            textured.push(uv);
+        } else {
+            assert_eq!(si.uv, Vec2::ZERO, "at {}", si.p);
+            plain += 1;
+        }
+    }
+    assert!(
+        textured.len() > 100 && plain > 100,
+        "{} textured, {plain} plain hits",
+        textured.len()
+    );
+    // the coordinates vary over the sphere (not a constant the material would read everywhere)
+    let spread = textured
+        .iter()
+        .fold((Vec2::splat(1.0), Vec2::ZERO), |(lo, hi), &uv| {
+            (lo.min(uv), hi.max(uv))
+        });
+    assert!(
+        spread.1.x - spread.0.x > 0.2 && spread.1.y - spread.0.y > 0.2,
+        "{spread:?}"
+    );
 }

@@ -112,7 +112,7 @@ pub fn run(a: CompareArgs) -> Result<i32> {
     // the scene must be the reference's, and the resolution too
     let mut resolution = a.est.resolution;
     let mut reference_seed: Option<u64> = None;
-    let mut stored_hash = None;
+    let mut stored_identity = None;
     if !a.any_reference {
         let r = Reference::load(&a.reference).with_context(|| {
             format!(
@@ -124,10 +124,10 @@ pub fn run(a: CompareArgs) -> Result<i32> {
             resolution = Some((rw, rh));
         }
         reference_seed = Some(r.identity.seed);
-        stored_hash = Some(r.identity);
+        stored_identity = Some(r.identity);
     }
     let (scene, inputs) = load_scene_with_inputs(&a.scene, resolution, &a.est.define)?;
-    if let Some(id) = stored_hash {
+    if let Some(id) = stored_identity {
         let hash = SceneHash::new(&a.scene, &a.est.define, &inputs)?;
         match hash.matches(&id.scene_hash) {
             HashMatch::Same => {}

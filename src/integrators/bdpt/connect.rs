@@ -33,6 +33,9 @@ pub struct JoinDirections {
     pub a: Option<DirectionPair>,
     /// (wo, −w) at z_s if it is a surface vertex (radiance transport).
     pub b: Option<DirectionPair>,
+    /// s, t ≥ 2: |d|² of the joining segment d = z_s − z_{s−1} (`w` = d / |d|), so that the MIS weight
+    /// converts the densities across it without measuring it again. None for s = 1 and t = 1.
+    pub dist2: Option<f32>,
 }
 
 impl JoinDirections {
@@ -41,6 +44,7 @@ impl JoinDirections {
         w: Vec3::ZERO,
         a: None,
         b: None,
+        dist2: None,
     };
 }
 
@@ -71,8 +75,6 @@ pub struct Joined {
     pub raster: Option<Vec2>,
     /// s ≥ 1: [`connect_join`]'s `dirs` argument holds what the MIS weight can reuse of the evaluation of f.
     pub has_dirs: bool,
-    /// s, t ≥ 2: |d|² of the joining segment d = z_s − z_{s−1}, with `dirs.w` = d / |d|.
-    pub dist2: Option<f32>,
 }
 
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
@@ -160,7 +162,6 @@ pub fn connect_join(
             resampled: false,
             raster: None,
             has_dirs: false,
-            dist2: None,
         });
     }
     if t == 1 {
@@ -200,13 +201,13 @@ pub fn connect_join(
             w: cs.wi,
             a: pair_a,
             b: None,
+            dist2: None,
         };
         return Some(Joined {
             c,
             resampled: true,
             raster: Some(cs.raster),
             has_dirs: true,
-            dist2: None,
         });
     }
     let b = &cam[t - 1];
@@ -245,13 +246,13 @@ pub fn connect_join(
             w: -ds.ls.wi,
             a: None,
             b: pair_b,
+            dist2: None,
         };
         return Some(Joined {
             c,
             resampled: true,
             raster: None,
             has_dirs: true,
-            dist2: None,
         });
     }
     // s, t ≥ 2: a visibility ray between the two ends and the generalized geometry term
@@ -286,12 +287,12 @@ pub fn connect_join(
         w,
         a: pair_a,
         b: pair_b,
+        dist2: Some(dist2),
     };
     Some(Joined {
         c,
         resampled: false,
         raster: None,
         has_dirs: true,
-        dist2: Some(dist2),
     })
 }

@@ -176,9 +176,9 @@ impl MisPrefixes {
 /// endpoint `sampled` (the lens point for t = 1, the next-event light point for s = 1) in place of
 /// `cam[0]` / `light[0]`. `pre` must hold the partial sums of exactly these subpaths for `heuristic`.
 /// `dirs`, if given, is the direction and the BSDF pairs with which the connection evaluated f: the four
-/// densities it changes are then read from those pairs (None: from the vertices' positions); `join_dist2`,
-/// if given with `dirs` for s, t ≥ 2, is |z_s − z_{s−1}|² and `dirs.w` that difference divided by its
-/// length, as `connect` computes them, and the densities are converted across the segment with them.
+/// densities it changes are then read from those pairs (None: from the vertices' positions), and for
+/// s, t ≥ 2 they are converted to area measure across the joining segment as `connect` measured it
+/// (`dirs.w`, `dirs.dist2`: bit for bit what the positions give).
 /// Inlined into `bdpt::sample`'s loop over (s, t), its one caller in rendering (see
 /// [`super::connect::connect_into`]).
 #[allow(clippy::too_many_arguments)]
@@ -192,7 +192,6 @@ pub fn weight(
     t: usize,
     sampled: Option<&Vertex>,
     dirs: Option<&JoinDirections>,
-    join_dist2: Option<f32>,
     heuristic: MisHeuristic,
 ) -> f32 {
     assert!(
@@ -245,7 +244,7 @@ pub fn weight(
     };
     // the joining segment as `connect` measured it (s, t ≥ 2: w_ab = d / |d| for d = z_s − z_{s−1}), for
     // converting the densities across it without measuring it again
-    let join = match (w_ab, join_dist2) {
+    let join = match (w_ab, dirs.and_then(|d| d.dist2)) {
         (Some(w), Some(dist2)) if s >= 2 && t >= 2 => Some((w, dist2)),
         _ => None,
     };

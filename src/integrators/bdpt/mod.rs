@@ -94,7 +94,6 @@ pub fn weight_of_join(
         t,
         sampled,
         dirs,
-        None,
         settings.mis,
     )
 }
@@ -214,19 +213,14 @@ pub fn sample(
                 continue;
             };
             let sampled = conn.resampled.then_some(&endpoint);
-            // with the joining segment as `connect` measured it (bit for bit the densities
-            // `weight_of_join` would convert from the positions)
-            let w = mis_recursive::weight(
+            let w = weight_of_join(
                 scene,
-                &buf.light,
-                &buf.cam,
-                &buf.prefixes,
+                settings,
+                &buf,
                 s,
                 t,
                 sampled,
                 conn.has_dirs.then_some(&dirs),
-                conn.dist2,
-                settings.mis,
             );
             let c = conn.c * w;
             ts.trace(|| {
