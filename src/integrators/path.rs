@@ -47,9 +47,16 @@ pub fn li(
     let mut prev_delta = true;
     let mut prev_p = ray.o;
     let record = ts.aux.enabled();
+    // Trace lines are built only when tracing, by `move` closures holding copies of what they print: a
+    // closure borrowing a record (the light sample, the BSDF sample) would take its address, which keeps
+    // the record in memory and copies it there with loads wider than its stores (store-to-load forwarding
+    // stalls; benches/README.md, branch `path4`).
+    let tracing = ts.trace.is_some();
     for segments in 1..=settings.max_depth {
         ts.rays += 1;
-        let Some(si) = scene.intersect(&ray) else {
+        // borrowed where `intersect` wrote it, not moved out of the Option (a copy, and a stall on its loads)
+        let hit = scene.intersect(&ray);
+        let Some(si) = &hit else {
             // escaped: the environment's radiance, MIS-weighted against next-event estimation
             let hidden = segments == 1 && settings.hide_emitters;
             if let (Some(env), false) = (scene.environment, hidden) {
@@ -73,12 +80,14 @@ pub fn li(
             break;
         };
         let wo = -ray.d;
-        ts.trace(|| {
-            format!(
-                "segment {segments}: hit shape {} at p={:.5} ng={:.4} ns={:.4} t={:.5}, beta={:.5}",
-                scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
-            )
-        });
+        if tracing {
+            ts.trace(move || {
+                format!(
+                    "segment {segments}: hit shape {} at p={:.5} ng={:.4} ns={:.4} t={:.5}, beta={:.5}",
+                    scene.shapes[si.shape as usize].name, si.p, si.ng, si.shading.n, si.t, beta
+                )
+            });
+        }
         let hidden = segments == 1 && settings.hide_emitters;
         if let (Some(light), false) = (si.light, hidden) {
             let le = scene.lights[light as usize].le(si.ng, wo);
@@ -90,7 +99,9 @@ pub fn li(
                     mis.weight2(prev_pdf, p_light)
                 };
                 let c = beta * le * w;
-                ts.trace(|| format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
+                if tracing {
+                    ts.trace(move || format!("  emission Le={le:.5} MIS weight {w:.5} (bsdf pdf {prev_pdf:.5e}, delta {prev_delta}) -> {c:.5}"));
+                }
                 if let Some(c) = ts.admit(Estimator::PathEmission, c) {
                     l += c;
                     if record {
@@ -102,7 +113,7 @@ pub fn li(
         if segments == settings.max_depth {
             break;
         }
-        let bsdf = scene.bsdf(&si, wo);
+        let bsdf = scene.bsdf(si, wo);
         // next-event estimation: a path of segments + 1 segments
         if !bsdf.is_delta() {
             if let Some(ds) = direct::sample_light(scene, si.p, sampler) {
@@ -121,12 +132,14 @@ pub fn li(
                             mis.weight2(p_light, p_bsdf)
                         };
                         let c = beta * f * bsdf.abs_cos(ds.ls.wi) * ds.ls.li * (w / p_light);
-                        ts.trace(|| {
-                            format!(
-                                "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
-                                ds.light, ds.ls.p, p_light, ds.pmf, f
-                            )
-                        });
+                        if tracing {
+                            ts.trace(move || {
+                                format!(
+                                    "  next event: light {} at {:.5}, pdf {:.5e} (solid angle, incl. choice {:.4}), f={:.5}, MIS weight {w:.5} -> {c:.5}",
+                                    ds.light, ds.ls.p, p_light, ds.pmf, f
+                                )
+                            });
+                        }
                         if let Some(c) = ts.admit(Estimator::PathNextEvent, c) {
                             l += c;
                             if record {
@@ -144,12 +157,14 @@ pub fn li(
         };
         beta *= bs.weight;
         eta_scale = eta_scale.after(bs.eta, TransportMode::Radiance);
-        ts.trace(|| {
-            format!(
-                "  bsdf sample wi={:.4} pdf {:.5e} delta {} weight {:.5}",
-                bs.wi, bs.pdf, bs.delta, bs.weight
-            )
-        });
+        if tracing {
+            ts.trace(move || {
+                format!(
+                    "  bsdf sample wi={:.4} pdf {:.5e} delta {} weight {:.5}",
+                    bs.wi, bs.pdf, bs.delta, bs.weight
+                )
+            });
+        }
         prev_pdf = bs.pdf;
         prev_delta = bs.delta;
         prev_p = si.p;

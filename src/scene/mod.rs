@@ -93,8 +93,10 @@ impl Scene {
     /// Closest surface along the ray, as a full interaction record.
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
-        let hit = self.accel.closest_hit(ray)?;
-        Some(self.interaction(ray, &hit))
+        // the hit is read where `closest_hit` left it: moving it out of the Option first copies it with
+        // wider loads than the traversal's stores, which stalls store-to-load forwarding
+        let hit = self.accel.closest_hit(ray);
+        hit.as_ref().map(|hit| self.interaction(ray, hit))
     }
 
     /// True if nothing blocks the ray on (0, t_max).
