@@ -134,6 +134,7 @@ impl EstimatorArgs {
             aux,
             inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
+            ..Default::default()
         })
     }
 

@@ -73,6 +73,9 @@ pub struct IntegratorSettings {
     /// Leave out paths of one segment: emitters (and the environment) seen directly by the camera, as
     /// Mitsuba's `hide_emitters`. Reflections of emitters are kept.
     pub hide_emitters: bool,
+    /// BDPT only: Russian roulette on the shadow rays of connections from camera vertices t ≥ 2, as a
+    /// fraction κ of the sample's estimate so far (see [`bdpt::sample`]); 0 traces every ray.
+    pub connection_roulette: f32,
 }
 
 /// Where [`IntegratorSettings::inject_nan`] replaces a contribution by NaN.
@@ -93,6 +96,7 @@ impl Default for IntegratorSettings {
             aux: AuxRequest::default(),
             inject_nan: None,
             hide_emitters: false,
+            connection_roulette: bdpt::CONNECTION_ROULETTE,
         }
     }
 }

@@ -77,6 +77,32 @@ pub struct Joined {
     pub has_dirs: bool,
 }
 
+/// The shadow ray a connection made by [`connect_deferred`] still has to trace: the segment between two
+/// points, each with its geometric normal (zero at a point light or the lens) for the ray offsets.
+#[derive(Clone, Copy, Debug)]
+pub struct ShadowRay {
+    pub p0: Vec3,
+    pub n0: Vec3,
+    pub p1: Vec3,
+    pub n1: Vec3,
+}
+
+impl ShadowRay {
+    /// A placeholder for a buffer [`connect_deferred`] writes to.
+    pub const NONE: ShadowRay = ShadowRay {
+        p0: Vec3::ZERO,
+        n0: Vec3::ZERO,
+        p1: Vec3::ZERO,
+        n1: Vec3::ZERO,
+    };
+
+    /// True if nothing blocks the segment ([`Scene::visible`]).
+    #[inline]
+    pub fn unoccluded(&self, scene: &Scene) -> bool {
+        scene.visible(self.p0, self.n0, self.p1, self.n1)
+    }
+}
+
 /// Connects strategy (s, t). Returns None when the strategy contributes nothing for these subpaths.
 /// (The renderer calls [`connect_into`], which leaves the resampled endpoint in a buffer of the caller's.)
 pub fn connect(
@@ -146,6 +172,44 @@ pub fn connect_join(
     endpoint: &mut Vertex,
     dirs: &mut JoinDirections,
 ) -> Option<Joined> {
+    let mut shadow = ShadowRay::NONE;
+    let (joined, traced) = connect_deferred(
+        scene,
+        light,
+        cam,
+        s,
+        t,
+        sampler,
+        endpoint,
+        dirs,
+        &mut shadow,
+    )?;
+    if traced {
+        *rays += 1;
+        if !shadow.unoccluded(scene) {
+            return None;
+        }
+    }
+    Some(joined)
+}
+
+/// [`connect_join`] without its shadow ray: the contribution the connection makes if its two ends see each
+/// other, and (second value true) the segment to test in `shadow`, so that the caller can decide whether to
+/// trace it (Russian roulette on connections, see [`super::sample`]). s = 0 traces nothing (false).
+/// Every exact rejection (f = 0, a zero contribution) comes before the ray.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub fn connect_deferred(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    sampler: &mut Sampler,
+    endpoint: &mut Vertex,
+    dirs: &mut JoinDirections,
+    shadow: &mut ShadowRay,
+) -> Option<(Joined, bool)> {
     if s == 0 {
         // the camera path itself reached an emitter
         let b = &cam[t - 1];
@@ -157,12 +221,15 @@ pub fn connect_join(
             _ => return None,
         };
         let c = b.beta * le;
-        return (c != Rgb::ZERO).then_some(Joined {
-            c,
-            resampled: false,
-            raster: None,
-            has_dirs: false,
-        });
+        return (c != Rgb::ZERO).then_some((
+            Joined {
+                c,
+                resampled: false,
+                raster: None,
+                has_dirs: false,
+            },
+            false,
+        ));
     }
     if t == 1 {
         // a light vertex seen by the lens
@@ -182,10 +249,6 @@ pub fn connect_join(
         if f_a == Rgb::ZERO {
             return None;
         }
-        *rays += 1;
-        if !scene.visible(a.p, a.ng, cs.p_lens, glam::Vec3::ZERO) {
-            return None;
-        }
         // W_e / p_ω(lens seen from a) = W_e · cos_lens · A_lens / d²
         let c = a.beta * f_a * a.abs_cos(cs.wi) * (cs.importance / cs.pdf);
         if c == Rgb::ZERO {
@@ -203,12 +266,21 @@ pub fn connect_join(
             b: None,
             dist2: None,
         };
-        return Some(Joined {
-            c,
-            resampled: true,
-            raster: Some(cs.raster),
-            has_dirs: true,
-        });
+        *shadow = ShadowRay {
+            p0: a.p,
+            n0: a.ng,
+            p1: cs.p_lens,
+            n1: Vec3::ZERO,
+        };
+        return Some((
+            Joined {
+                c,
+                resampled: true,
+                raster: Some(cs.raster),
+                has_dirs: true,
+            },
+            true,
+        ));
     }
     let b = &cam[t - 1];
     if !b.is_connectible() {
@@ -219,10 +291,6 @@ pub fn connect_join(
         let ds = direct::sample_light(scene, b.p, sampler)?;
         let (f_b, pair_b) = f_with_pair(scene, b, ds.ls.wi, TransportMode::Radiance);
         if f_b == Rgb::ZERO {
-            return None;
-        }
-        *rays += 1;
-        if !direct::unoccluded(scene, b.p, b.ng, &ds) {
             return None;
         }
         let c = b.beta * f_b * b.abs_cos(ds.ls.wi) * ds.ls.li / ds.pdf();
@@ -248,12 +316,22 @@ pub fn connect_join(
             b: pair_b,
             dist2: None,
         };
-        return Some(Joined {
-            c,
-            resampled: true,
-            raster: None,
-            has_dirs: true,
-        });
+        // as `direct::unoccluded` traces it
+        *shadow = ShadowRay {
+            p0: b.p,
+            n0: b.ng,
+            p1: ds.ls.p,
+            n1: ds.ls.n,
+        };
+        return Some((
+            Joined {
+                c,
+                resampled: true,
+                raster: None,
+                has_dirs: true,
+            },
+            true,
+        ));
     }
     // s, t ≥ 2: a visibility ray between the two ends and the generalized geometry term
     let a = &light[s - 1];
@@ -279,20 +357,25 @@ pub fn connect_join(
     if c == Rgb::ZERO {
         return None;
     }
-    *rays += 1;
-    if !scene.visible(a.p, a.ng, b.p, b.ng) {
-        return None;
-    }
     *dirs = JoinDirections {
         w,
         a: pair_a,
         b: pair_b,
         dist2: Some(dist2),
     };
-    Some(Joined {
-        c,
-        resampled: false,
-        raster: None,
-        has_dirs: true,
-    })
+    *shadow = ShadowRay {
+        p0: a.p,
+        n0: a.ng,
+        p1: b.p,
+        n1: b.ng,
+    };
+    Some((
+        Joined {
+            c,
+            resampled: false,
+            raster: None,
+            has_dirs: true,
+        },
+        true,
+    ))
 }

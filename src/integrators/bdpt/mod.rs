@@ -135,7 +135,24 @@ pub fn weight_with_endpoint_walk(
     }
 }
 
+/// The default of [`IntegratorSettings::connection_roulette`]: κ = 0.2 (benches/README.md, "BDPT connections
+/// by Russian roulette": 1–3 % more variance for 6–10 % fewer instructions per sample on cornell-caustic,
+/// veach-bidir and cornell-box).
+pub const CONNECTION_ROULETTE: f32 = 0.2;
+
 /// One BDPT sample of pixel (px, py): returns the camera-side estimate; t = 1 contributions are splatted.
+///
+/// **Russian roulette on connections** (an efficiency-driven choice in the sense of Veach 1997, §10.4.1):
+/// many connections of the camera vertices t ≥ 2 add a tiny weighted contribution w · C*_{s,t}, yet each
+/// costs a shadow ray. With τ = κ · max(L), L the sample's (camera-side) estimate accumulated from the
+/// connections before this one and κ = [`IntegratorSettings::connection_roulette`], a connection whose
+/// unoccluded weighted contribution c (its largest channel) is below τ traces its ray only with probability
+/// q = c / τ and counts w · C*_{s,t} / q if it arrives. q depends only on what is known before the ray and
+/// its uniform number (the subpaths, the resampled endpoints, the earlier connections), so each term keeps
+/// its expected value and every strategy still converges to its image; the weights are untouched. The
+/// uniform numbers come from the light subpath's stream, finished by then, so that the camera side draws
+/// the same numbers with and without roulette. Splats (t = 1), which land in other pixels, and renders
+/// recording the per-strategy images (whose unweighted images would carry τ / w) trace every ray.
 pub fn sample(
     scene: &Scene,
     settings: &IntegratorSettings,
@@ -177,6 +194,12 @@ pub fn sample(
     let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
     // and the joining direction and BSDF pairs of each connection, for its MIS weight
     let mut dirs = connect::JoinDirections::NONE;
+    let mut shadow = connect::ShadowRay::NONE;
+    let kappa = if settings.aux.strategies_up_to.is_some() {
+        0.0
+    } else {
+        settings.connection_roulette
+    };
     let mut l = Rgb::ZERO;
     for t in 1..=buf.cam.len() {
         // s = 1 with t ≥ 2 resamples its light point (next-event estimation): it needs no light subpath, and
@@ -199,19 +222,29 @@ pub fn sample(
         let s_max = s_max.min((max_depth as usize + 1).saturating_sub(t));
         for s in s_min..=s_max {
             let k = s + t - 1;
-            let Some(conn) = connect::connect_join(
+            let Some((conn, traced)) = connect::connect_deferred(
                 scene,
                 &buf.light,
                 &buf.cam,
                 s,
                 t,
                 sampler,
-                &mut ts.rays,
                 &mut endpoint,
                 &mut dirs,
+                &mut shadow,
             ) else {
                 continue;
             };
+            // roulette (see above) needs the weight before the ray; otherwise the ray comes first, so that
+            // a blocked connection costs no weight
+            let tau = if t >= 2 { kappa * l.max_element() } else { 0.0 };
+            let roulette = traced && tau > 0.0;
+            if traced && !roulette {
+                ts.rays += 1;
+                if !shadow.unoccluded(scene) {
+                    continue;
+                }
+            }
             let sampled = conn.resampled.then_some(&endpoint);
             let w = weight_of_join(
                 scene,
@@ -222,13 +255,32 @@ pub fn sample(
                 sampled,
                 conn.has_dirs.then_some(&dirs),
             );
-            let c = conn.c * w;
+            let mut q = 1.0f32;
+            if roulette {
+                let m = (conn.c * w).max_element();
+                if m < tau {
+                    q = m / tau;
+                    if light_sampler.next_1d() >= q {
+                        continue;
+                    }
+                }
+                ts.rays += 1;
+                if !shadow.unoccluded(scene) {
+                    continue;
+                }
+            }
+            let c = if q < 1.0 { conn.c * w / q } else { conn.c * w };
             ts.trace(|| {
                 let to = conn
                     .raster
                     .map_or(String::new(), |r| format!(" splat at raster {r:.2}"));
+                let rr = if q < 1.0 {
+                    format!(" (roulette: traced with probability {q:.4})")
+                } else {
+                    String::new()
+                };
                 format!(
-                    "(s={s}, t={t}) k={k}: unweighted {:.5} MIS weight {w:.5} -> {c:.5}{to}",
+                    "(s={s}, t={t}) k={k}: unweighted {:.5} MIS weight {w:.5} -> {c:.5}{to}{rr}",
                     conn.c
                 )
             });
@@ -240,7 +292,7 @@ pub fn sample(
                 Some(r) => {
                     if ts.splat(estimator, r, c) && record {
                         let i = ts.pixel_index(r);
-                        ts.aux.record_strategy(s as u32, t as u32, i, conn.c, w);
+                        ts.aux.record_strategy(s as u32, t as u32, i, conn.c / q, w);
                     }
                 }
                 None => {
@@ -249,7 +301,8 @@ pub fn sample(
                     };
                     l += c;
                     if record {
-                        ts.aux.record_strategy(s as u32, t as u32, pixel, conn.c, w);
+                        ts.aux
+                            .record_strategy(s as u32, t as u32, pixel, conn.c / q, w);
                     }
                 }
             }
