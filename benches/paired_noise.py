@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Paired noise of two veach binaries on one scene (benches/README.md, "BDPT connections by Russian roulette").
+
+Each seed is rendered by both binaries; when they draw the same camera-side random numbers (as BDPT with and
+without connection roulette does), the mean of (b - a)^2 / (ref + 0.01)^2 is the relMSE that b adds to a's.
+Prints, per window, the relMSE across seeds of each binary, a's plus the paired added part, and the efficiency
+of b against a (relMSE x CPU time). Needs numpy and Mitsuba's Python module (to read EXR, as sidebyside.py).
+
+    python3 benches/paired_noise.py SCENE SPP SEEDS BIN_A BIN_B [--threads N]
+"""
+import argparse
+import os
+import resource
+import subprocess
+import sys
+
+import numpy as np
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(REPO, "benches"))
+from sidebyside import anchor_windows  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scene")
+    ap.add_argument("spp", type=int)
+    ap.add_argument("seeds", type=int)
+    ap.add_argument("a")
+    ap.add_argument("b")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--resolution", type=int, default=256)
+    args = ap.parse_args()
+    import mitsuba as mi
+
+    mi.set_variant("scalar_rgb")
+
+    def read(p):
+        return np.array(mi.Bitmap(p), dtype=np.float64)[..., :3]
+
+    res = args.resolution
+    ref = read(os.path.join(REPO, "references", args.scene + ".exr"))
+    wins = {"whole": None}
+    if args.scene == "cornell-caustic":
+        wins.update(anchor_windows(res, res)[0])
+    imgs = {"a": [], "b": []}
+    cpu = {"a": 0.0, "b": 0.0}
+    for s in range(args.seeds):
+        for k, binary in (("a", args.a), ("b", args.b)):
+            out = f"/tmp/paired-{os.getpid()}-{k}.exr"
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            subprocess.run(
+                [binary, "render", os.path.join(REPO, "scenes", args.scene + ".json"), "--integrator", "bdpt",
+                 "--resolution", f"{res}x{res}", "--spp", str(args.spp), "--seed", str(100 + s),
+                 "--threads", str(args.threads), "-q", "-o", out],
+                check=True, capture_output=True)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cpu[k] += (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            imgs[k].append(read(out))
+
+    if ref.shape[0] != res:
+        # references/ are rendered at other resolutions: the mean of every render here, as sidebyside.py
+        ref = np.mean(imgs["a"] + imgs["b"], axis=0)
+
+    def rel(var, w):
+        r = var / (ref + 0.01) ** 2
+        if w is not None:
+            x0, y0, x1, y1 = w
+            r = r[y0:y1, x0:x1]
+        return float(r.mean())
+
+    a, b = np.array(imgs["a"]), np.array(imgs["b"])
+    va, vb, added = a.var(axis=0, ddof=1), b.var(axis=0, ddof=1), ((b - a) ** 2).mean(axis=0)
+    ta, tb = (cpu[k] / args.seeds / args.spp for k in ("a", "b"))
+    print(f"{args.scene} {res}x{res}, {args.spp} spp x {args.seeds} seeds, CPU s per spp a {ta:.4f} b {tb:.4f}")
+    for n, w in wins.items():
+        r0, ad = rel(va, w), rel(added, w)
+        print(f"  {n}: relMSE a {r0:.4g} b {rel(vb, w):.4g}, paired a + added {r0 + ad:.4g} "
+              f"(+{ad / r0 * 100:.1f} %), efficiency b / a {r0 * ta / ((r0 + ad) * tb):.3f}")
+
+
+if __name__ == "__main__":
+    main()
