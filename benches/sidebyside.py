@@ -61,9 +61,13 @@ import time
 import numpy as np
 
 RENDERERS = ["veach-path", "veach-bdpt", "mitsuba-llvm", "mitsuba-scalar"]
+# Not run unless named in --renderers: veach with its Owen-scrambled Sobol sampler (`--sampler sobol`; the
+# names above pin `--sampler independent`, the sampler Mitsuba's `independent` matches)
+EXTRA_RENDERERS = ["veach-path-sobol", "veach-bdpt-sobol"]
 VARIANT = {"mitsuba-llvm": "llvm_ad_rgb", "mitsuba-scalar": "scalar_rgb"}
 # First guesses of CPU-s per spp at 256 x 256 on the anchor scene, to size the calibration runs only
-GUESS = {"veach-path": 0.09, "veach-bdpt": 0.4, "mitsuba-llvm": 0.045, "mitsuba-scalar": 0.11}
+GUESS = {"veach-path": 0.09, "veach-bdpt": 0.4, "mitsuba-llvm": 0.045, "mitsuba-scalar": 0.11,
+         "veach-path-sobol": 0.09, "veach-bdpt-sobol": 0.4}
 # pbrt-v4's bdpt on the anchor scene, 256 x 256, depth 16 (issue 8): CPU-s per spp
 PBRT_BDPT_CPU_PER_SPP = 1.38
 # Mitsuba llvm_ad_rgb path's anchors (issue 8): relMSE at 10 s on 2 threads, whole image and caustic
@@ -129,7 +133,8 @@ def render(args, name, spp, seed, threads, out, warmup=False, home=None):
     rec = {"renderer": name, "spp": spp, "seed": seed, "threads": threads}
     if name.startswith("veach"):
         cmd = [args.veach, "render", args.scene, "--integrator", name.split("-")[1], "--spp", str(spp),
-               "--seed", str(seed), "--threads", str(threads), "-q", "-o", out]
+               "--seed", str(seed), "--threads", str(threads), "-q", "-o", out,
+               "--sampler", "sobol" if name.endswith("-sobol") else "independent"]
         for k, v in defines.items():
             cmd += ["-D", f"{k}={v}"]
         cpu, wall, text = run_timed(cmd)
@@ -314,8 +319,8 @@ def main():
         args.budget = (0.5 if args.wall else 1.0) if args.quick else (10.0 if args.wall else 20.0)
     names = [r for r in args.renderers.split(",") if r]
     for r in names:
-        if r not in RENDERERS:
-            sys.exit(f"sidebyside: unknown renderer {r!r} (known: {', '.join(RENDERERS)})")
+        if r not in RENDERERS + EXTRA_RENDERERS:
+            sys.exit(f"sidebyside: unknown renderer {r!r} (known: {', '.join(RENDERERS + EXTRA_RENDERERS)})")
     if args.seeds < 2:
         sys.exit("sidebyside: --seeds must be at least 2 (a variance across seeds)")
     if "mitsuba-llvm" in names and not os.path.exists(args.libllvm):
@@ -506,6 +511,14 @@ def score(result, images, reference, out_dir):
         ratio("veach bdpt / Mitsuba llvm path, relMSE ceiling", rm("veach-bdpt", "ceiling"),
               rm("mitsuba-llvm", "ceiling"))
         ratio("veach bdpt / veach path, relMSE ceiling", rm("veach-bdpt", "ceiling"), rm("veach-path", "ceiling"))
+    for i in ["path", "bdpt"]:
+        for w in wn:
+            ratio(f"veach {i} sobol / independent, relMSE {w}", rm(f"veach-{i}-sobol", w), rm(f"veach-{i}", w))
+            ratio(f"veach {i} sobol / Mitsuba llvm path, relMSE {w}", rm(f"veach-{i}-sobol", w),
+                  rm("mitsuba-llvm", w))
+        for t in cost_threads:
+            ratio(f"veach {i} sobol / independent, CPU-s per spp, {t}t", cs(f"veach-{i}-sobol", t, "cpu_per_spp"),
+                  cs(f"veach-{i}", t, "cpu_per_spp"))
     for t in cost_threads:
         ratio(f"veach path / Mitsuba llvm path, camera paths per CPU-s, {t}t",
               cs("veach-path", t, "paths_per_cpu_s"), cs("mitsuba-llvm", t, "paths_per_cpu_s"), ">= 1")

@@ -6,12 +6,15 @@ benches/README.md between the markers <!-- variance:begin --> and <!-- variance:
 always produced by the command, never typed in.
 
 Usage (from the repository root): python3 benches/variance.py [--time SECONDS] [--integrators path,bdpt]
+[--sampler independent|sobol] (passed to `veach compare`; named in the table's stamp)
 """
 import argparse, datetime, json, os, platform, re, subprocess, sys
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--time", type=float, default=10.0, help="seconds per integrator and scene")
 ap.add_argument("--integrators", default="path,bdpt")
+ap.add_argument("--sampler", default="independent", choices=["independent", "sobol"],
+                help="veach's --sampler for every render")
 ap.add_argument("--out", default="target/variance")
 ap.add_argument("--readme", default="benches/README.md")
 args = ap.parse_args()
@@ -25,7 +28,8 @@ for ref in manifest["references"]:
     name = os.path.splitext(os.path.basename(scene))[0]
     out = os.path.join(args.out, name)
     cmd = [veach, "compare", scene, "--reference", os.path.join("references", ref["file"]),
-           "--integrators", args.integrators, "--time", str(args.time), "--steps", "4", "--out", out, "--quiet"]
+           "--integrators", args.integrators, "--time", str(args.time), "--steps", "4", "--out", out, "--quiet",
+           "--sampler", args.sampler]
     print("+", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
     rep = json.load(open(os.path.join(out, "report.json")))
@@ -41,8 +45,9 @@ lines = ["| scene | resolution | path relMSE (spp) | bdpt relMSE (spp) | bdpt / 
 for name, res, p, b, ratio in rows:
     fmt = lambda s: "%.3e (%d)" % (s["rel_mse"], s["spp"]) if s else "-"
     lines.append("| %s | %s | %s | %s | %s |" % (name, res, fmt(p), fmt(b), "%.2fx" % ratio if ratio else "-"))
-stamp = "Measured %s on %s (%d cores), %.0f s per integrator, command: `python3 benches/variance.py --time %g`." % (
-    datetime.date.today().isoformat(), platform.machine(), os.cpu_count() or 0, args.time, args.time)
+stamp = "Measured %s on %s (%d cores), %.0f s per integrator, %s sampler, command: `python3 benches/variance.py --time %g%s`." % (
+    datetime.date.today().isoformat(), platform.machine(), os.cpu_count() or 0, args.time, args.sampler, args.time,
+    "" if args.sampler == "independent" else " --sampler " + args.sampler)
 table = "\n".join([stamp, ""] + lines)
 print(table)
 text = open(args.readme).read() if os.path.exists(args.readme) else ""

@@ -97,6 +97,9 @@ pub struct RenderIdentity {
     pub max_depth: u32,
     pub rr_depth: u32,
     pub seed: u64,
+    /// The sampler's name (`independent`, `sobol`): parts of different samplers are different random
+    /// variables, and a Sobol render's sample ranges continue one sequence only under one sampler.
+    pub sampler: String,
 }
 
 impl RenderIdentity {
@@ -117,6 +120,7 @@ impl RenderIdentity {
             ),
             ("rr_depth", a.rr_depth.to_string(), b.rr_depth.to_string()),
             ("seed", a.seed.to_string(), b.seed.to_string()),
+            ("sampler", a.sampler.clone(), b.sampler.clone()),
         ]
         .into_iter()
         .filter(|(_, x, y)| x != y)
@@ -192,6 +196,7 @@ impl Reference {
             ("veach.max_depth".into(), id.max_depth.to_string()),
             ("veach.rr_depth".into(), id.rr_depth.to_string()),
             ("veach.seed".into(), id.seed.to_string()),
+            ("veach.sampler".into(), id.sampler.clone()),
             ("veach.sample_range".into(), self.ranges.to_string()),
             (
                 "veach.spp".into(),
@@ -313,6 +318,11 @@ impl Reference {
             max_depth: num("veach.max_depth")? as u32,
             rr_depth: num("veach.rr_depth")? as u32,
             seed: num("veach.seed")?,
+            // references written before the sampler was recorded used independent samples
+            sampler: img
+                .meta("veach.sampler")
+                .unwrap_or("independent")
+                .to_string(),
         };
         if res != format!("{w}x{h}") {
             bail!(

@@ -302,6 +302,7 @@ fn merged_halves_equal_the_whole_render_in_the_library() {
             max_depth: 6,
             rr_depth: 1000,
             seed: 5,
+            sampler: "independent".into(),
         };
         let part = |film: Film, a: u64, b: u64| Reference {
             film,

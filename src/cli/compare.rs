@@ -184,7 +184,12 @@ pub fn run(a: CompareArgs) -> Result<i32> {
     let mut reports: Vec<IntegratorReport> = Vec::new();
     for integ in &a.integrators {
         let kind = integ.kind();
-        let settings_i = a.est.settings(&scene, kind, AuxRequest::default())?;
+        let settings_i = a.est.settings(
+            &scene,
+            kind,
+            AuxRequest::default(),
+            super::DEFAULT_RENDER_SAMPLER,
+        )?;
         // budgets: B / 2^(k-1), …, B/2, B
         let thresholds: Vec<f64> = (0..k).map(|i| 0.5f64.powi((k - 1 - i) as i32)).collect();
         let (spp, time_limit, pass_spp) = match (time_budget, spp_budget) {

@@ -8,7 +8,7 @@ mod reference;
 mod render;
 
 use crate::integrators::{AuxRequest, IntegratorKind, IntegratorSettings};
-use crate::sampling::MisHeuristic;
+use crate::sampling::{MisHeuristic, SamplerKind};
 use crate::scene::Scene;
 use anyhow::{anyhow, bail, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -63,6 +63,31 @@ impl Integrator {
     }
 }
 
+/// The random numbers of a render.
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq, Debug)]
+pub enum SamplerArg {
+    /// Independent uniform numbers (PCG32).
+    Independent,
+    /// Owen-scrambled Sobol: each of a sample's first draws stratified over the pixel's samples.
+    Sobol,
+}
+
+impl SamplerArg {
+    pub fn kind(self) -> SamplerKind {
+        match self {
+            SamplerArg::Independent => SamplerKind::Independent,
+            SamplerArg::Sobol => SamplerKind::Sobol,
+        }
+    }
+}
+
+/// `veach render`'s and `veach compare`'s sampler unless `--sampler` says otherwise. `sobol` renders most
+/// scenes with less noise per CPU-second (benches/README.md, "Session 5: qmc"), but the default stays the
+/// independent sampler for now: the replay lines of independent references (`reference` keeps independent
+/// samples, whose per-sample variance makes its error bars exact) would then need `--sampler independent`,
+/// and tests/bad_samples.rs pins those lines without it.
+pub const DEFAULT_RENDER_SAMPLER: SamplerKind = SamplerKind::Independent;
+
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Mis {
     /// p_s / Σ p_i
@@ -97,6 +122,12 @@ pub struct EstimatorArgs {
     /// MIS heuristic [default: balance for bdpt, power for path].
     #[arg(long, value_enum)]
     pub mis: Option<Mis>,
+    /// Random numbers: `independent`, or `sobol` (Owen-scrambled Sobol, the first draws of every sample
+    /// stratified over the pixel's samples: less noise per sample, about 8 % more CPU per sample)
+    /// [default: independent]. With `sobol`, `reference`'s error bars are estimates, usually conservative:
+    /// they come from batch means, and a scrambled sequence's batches are not independent.
+    #[arg(long, value_enum)]
+    pub sampler: Option<SamplerArg>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -107,12 +138,14 @@ pub struct EstimatorArgs {
 }
 
 impl EstimatorArgs {
-    /// The estimator settings for `kind` on `scene`, validated.
+    /// The estimator settings for `kind` on `scene`, validated; the sampler is `--sampler`, else
+    /// `default_sampler`.
     pub fn settings(
         &self,
         scene: &Scene,
         kind: IntegratorKind,
         aux: AuxRequest,
+        default_sampler: SamplerKind,
     ) -> Result<IntegratorSettings> {
         let mis = match self.mis {
             Some(Mis::Balance) => MisHeuristic::Balance,
@@ -134,6 +167,7 @@ impl EstimatorArgs {
             aux,
             inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
+            sampler: self.sampler.map_or(default_sampler, SamplerArg::kind),
         })
     }
 
@@ -162,6 +196,10 @@ pub fn replay_command(
         settings.rr_depth,
         settings.mis.name()
     );
+    // `render`'s own default needs no flag
+    if settings.sampler != DEFAULT_RENDER_SAMPLER {
+        c.push_str(&format!(" --sampler {}", settings.sampler.name()));
+    }
     for (k, v) in defines {
         c.push_str(&format!(" -D {k}={v}"));
     }

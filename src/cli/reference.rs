@@ -8,6 +8,7 @@ use crate::film::Film;
 use crate::integrators::AuxRequest;
 use crate::reference::{mean_relative_stderr, Reference, RenderIdentity, SampleRanges};
 use crate::render::{default_pass_spp, render_into, RenderSettings};
+use crate::sampling::SamplerKind;
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -58,7 +59,12 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
     let (scene, inputs) = load_scene_with_inputs(&a.scene, a.est.resolution, &a.est.define)?;
     let hash = SceneHash::new(&a.scene, &a.est.define, &inputs)?;
     let kind = a.integrator.kind();
-    let integrator = a.est.settings(&scene, kind, AuxRequest::default())?;
+    let integrator = a.est.settings(
+        &scene,
+        kind,
+        AuxRequest::default(),
+        SamplerKind::Independent,
+    )?;
     let seed = a.est.seed(&scene);
     let (w, h) = (scene.camera.width, scene.camera.height);
     let (range_start, range_end, time_limit) = match (&a.sample_range, a.spp, a.time) {
@@ -87,6 +93,7 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
         max_depth: integrator.max_depth,
         rr_depth: integrator.rr_depth,
         seed,
+        sampler: integrator.sampler.name().into(),
     };
     let out = a
         .output

@@ -98,8 +98,11 @@ fn replay(
     ts.trace = Some(Vec::new());
     ts.current = (x, y, sample);
     let pixel_index = y as u64 * w as u64 + x as u64;
-    let mut sampler = crate::sampling::Sampler::new(settings.seed, pixel_index, sample, 0);
-    let mut light_sampler = crate::sampling::Sampler::new(settings.seed, pixel_index, sample, 1);
+    let kind = settings.integrator.sampler;
+    let mut sampler =
+        crate::sampling::Sampler::with_kind(kind, settings.seed, pixel_index, sample, 0);
+    let mut light_sampler =
+        crate::sampling::Sampler::with_kind(kind, settings.seed, pixel_index, sample, 1);
     let v = crate::integrators::sample_pixel(
         scene,
         &settings.integrator,
@@ -110,11 +113,12 @@ fn replay(
         &mut ts,
     );
     println!(
-        "{} sample {sample} of pixel ({x}, {y}), seed {}, max depth {}, MIS {}:",
+        "{} sample {sample} of pixel ({x}, {y}), seed {}, max depth {}, MIS {}, sampler {}:",
         settings.integrator.kind.name(),
         settings.seed,
         settings.integrator.max_depth,
-        settings.integrator.mis.name()
+        settings.integrator.mis.name(),
+        kind.name()
     );
     for line in ts.trace.take().unwrap_or_default() {
         println!("  {line}");
@@ -152,7 +156,9 @@ pub fn run(a: RenderArgs) -> Result<i32> {
         strategies_up_to: a.strategies.as_ref().map(|_| a.strategies_depth),
         per_depth: a.per_depth.is_some(),
     };
-    let integrator = a.est.settings(&scene, kind, aux)?;
+    let integrator = a
+        .est
+        .settings(&scene, kind, aux, super::DEFAULT_RENDER_SAMPLER)?;
     let time_limit = match a.time {
         Some(t) if t.is_finite() && t > 0.0 => Some(Duration::from_secs_f64(t)),
         Some(t) => bail!("--time must be a positive number of seconds, got {t}"),
@@ -317,6 +323,7 @@ pub fn metadata(
         ("veach.scene".into(), scene_path.display().to_string()),
         ("veach.integrator".into(), i.kind.name().into()),
         ("veach.mis".into(), i.mis.name().into()),
+        ("veach.sampler".into(), i.sampler.name().into()),
         ("veach.max_depth".into(), i.max_depth.to_string()),
         (
             "veach.spp".into(),

@@ -19,7 +19,7 @@ pub mod roulette;
 pub use aux::{AuxImages, AuxRequest};
 
 use crate::math::Rgb;
-use crate::sampling::{MisHeuristic, Sampler};
+use crate::sampling::{MisHeuristic, Sampler, SamplerKind};
 use crate::scene::Scene;
 use crate::stats::{is_valid_contribution, BadSampleTable, Estimator};
 
@@ -73,6 +73,8 @@ pub struct IntegratorSettings {
     /// Leave out paths of one segment: emitters (and the environment) seen directly by the camera, as
     /// Mitsuba's `hide_emitters`. Reflections of emitters are kept.
     pub hide_emitters: bool,
+    /// The random numbers: independent, or Owen-scrambled Sobol (see [`crate::sampling::sobol`]).
+    pub sampler: SamplerKind,
 }
 
 /// Where [`IntegratorSettings::inject_nan`] replaces a contribution by NaN.
@@ -93,6 +95,7 @@ impl Default for IntegratorSettings {
             aux: AuxRequest::default(),
             inject_nan: None,
             hide_emitters: false,
+            sampler: SamplerKind::Independent,
         }
     }
 }
@@ -227,10 +230,10 @@ pub fn sample_pixel(
 }
 
 /// Sample `sample_index` of pixel (px, py) under `seed`, with its random streams keyed as the render loop
-/// keys them (see [`Sampler::new`]): the camera stream is domain 0, the light subpath's domain 1. The
+/// keys them (see [`Sampler::with_kind`]), of the kind `settings.sampler`: the camera stream is domain 0, the light subpath's domain 1. The
 /// path tracer has no light subpath, so its second stream is not built. Same result as [`sample_pixel`]
 /// with those two streams.
-#[inline]
+#[inline(always)]
 pub fn sample_pixel_keyed(
     scene: &Scene,
     settings: &IntegratorSettings,
@@ -241,11 +244,12 @@ pub fn sample_pixel_keyed(
     ts: &mut ThreadState,
 ) -> Rgb {
     let pixel_index = py as u64 * scene.camera.width as u64 + px as u64;
-    let mut sampler = Sampler::new(seed, pixel_index, sample_index, 0);
+    let mut sampler = Sampler::with_kind(settings.sampler, seed, pixel_index, sample_index, 0);
     if settings.kind == IntegratorKind::Path {
         return path::sample(scene, settings, px, py, &mut sampler, ts);
     }
-    let mut light_sampler = Sampler::new(seed, pixel_index, sample_index, 1);
+    let mut light_sampler =
+        Sampler::with_kind(settings.sampler, seed, pixel_index, sample_index, 1);
     sample_pixel(
         scene,
         settings,

@@ -4,12 +4,13 @@
 pub mod discrete;
 pub mod mis;
 pub mod rng;
+pub mod sobol;
 pub mod spherical_rectangle;
 pub mod warp;
 
 pub use discrete::{Distribution1D, Distribution2D};
 pub use mis::MisHeuristic;
-pub use rng::Sampler;
+pub use rng::{Sampler, SamplerKind};
 
 /// Converts a solid-angle density at `from` into an area density at the point it reaches:
 /// p_A(x') = p_ω · |cos θ'| / ‖x − x'‖² (Veach 1997, eq. 8.10), where θ' is the angle at the receiving point.

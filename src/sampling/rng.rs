@@ -1,44 +1,146 @@
+use super::sobol::{self, mix64};
 use glam::Vec2;
 use rand_core::Rng;
 use rand_pcg::Pcg32;
 
-/// The random-number stream of one sample: a PCG32 generator whose state is keyed by (seed, pixel, sample index),
-/// so an image does not depend on the number of threads or on the order in which work is scheduled.
-pub struct Sampler {
-    rng: Pcg32,
+/// Which random numbers a [`Sampler`] draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SamplerKind {
+    /// Independent uniform numbers (PCG32): every draw independent of every other.
+    #[default]
+    Independent,
+    /// Randomized quasi-Monte Carlo: the first [`SOBOL_SLOTS`] draws of a sample are Owen-scrambled Sobol
+    /// (0,2)-sequence points, stratified over the pixel's samples (see [`sobol`]); later draws are independent.
+    Sobol,
 }
 
-/// SplitMix64 finalizer: a bijective mixing of 64 bits.
-#[inline]
-fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-    z ^ (z >> 31)
+impl SamplerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Independent => "independent",
+            SamplerKind::Sobol => "sobol",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "independent" => Some(SamplerKind::Independent),
+            "sobol" => Some(SamplerKind::Sobol),
+            _ => None,
+        }
+    }
+}
+
+/// How many draws (calls of [`Sampler::next_1d`] or [`Sampler::next_2d`]) of a sample the Sobol sampler
+/// stratifies; later ones come from the sample's independent stream. Six covers the path tracer's pixel
+/// position, lens, first light choice and light point, first lobe choice and BSDF direction. Measured
+/// (benches/README.md, "Session 5: qmc"): 64 slots cut the relMSE no more than 6 on cornell-box,
+/// cornell-caustic and veach-bidir but cost twice the instructions (a slot is ~120); 3 lost the gain.
+pub const SOBOL_SLOTS: u32 = 6;
+
+/// The random-number stream of one sample, keyed by (seed, pixel, sample index, domain), so an image does not
+/// depend on the number of threads or on the order in which work is scheduled.
+///
+/// Independent: a PCG32 generator whose state is keyed by all four. Sobol: draw number d of the sample (a
+/// "slot") is the point of the sample index in the slot's own scrambled copy of the 2D Sobol sequence, the
+/// scrambles keyed by (seed, pixel, domain, d) (see [`sobol`]), so the samples of one pixel are stratified in
+/// every slot; draws after the first [`SOBOL_SLOTS`] come from the PCG32 stream.
+pub struct Sampler {
+    rng: Pcg32,
+    /// Sobol: the hash of (seed, pixel, domain) that seeds the slots' scrambles.
+    key: u64,
+    /// Sobol: the bit-reversed sample index (the unshuffled dimension-0 point).
+    rev_index: u32,
+    /// Sobol: the next slot; draws are scrambled while it is below [`SOBOL_SLOTS`], which it always is not
+    /// for the independent sampler.
+    dim: u32,
+}
+
+/// 24 random bits of `x` as a float: exactly representable and strictly below 1.
+#[inline(always)]
+fn to_unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
 impl Sampler {
-    /// The stream for sample `sample_index` of pixel `pixel_index` under `seed`. `domain` separates independent
-    /// uses of the same (pixel, sample) key, e.g. the camera and the light subpath of one BDPT sample.
+    /// The independent stream for sample `sample_index` of pixel `pixel_index` under `seed`. `domain`
+    /// separates independent uses of the same (pixel, sample) key, e.g. the camera and the light subpath of
+    /// one BDPT sample.
     #[inline]
     pub fn new(seed: u64, pixel_index: u64, sample_index: u64, domain: u64) -> Self {
         let state = mix64(seed ^ mix64(sample_index.wrapping_add(0x9e3779b97f4a7c15)));
         let stream = mix64(pixel_index ^ mix64(domain.wrapping_mul(0x632be59bd9b4e019) ^ seed));
         Sampler {
             rng: Pcg32::new(state, stream),
+            key: 0,
+            rev_index: 0,
+            dim: SOBOL_SLOTS,
         }
     }
 
-    /// A uniform number in [0, 1).
+    /// The stream of `kind` for sample `sample_index` of pixel `pixel_index` under `seed` (see [`Self::new`]).
+    /// The Sobol sequence is indexed by the sample index itself, so sample ranges rendered apart (reference
+    /// parts, resumed checkpoints) continue one sequence.
     #[inline]
-    pub fn next_1d(&mut self) -> f32 {
-        // 24 random bits: exactly representable and strictly below 1.
-        (self.rng.next_u32() >> 8) as f32 * (1.0 / 16_777_216.0)
+    pub fn with_kind(
+        kind: SamplerKind,
+        seed: u64,
+        pixel_index: u64,
+        sample_index: u64,
+        domain: u64,
+    ) -> Self {
+        let mut s = Self::new(seed, pixel_index, sample_index, domain);
+        if kind == SamplerKind::Sobol {
+            s.start_sobol(seed, pixel_index, sample_index, domain);
+        }
+        s
     }
 
-    #[inline]
+    #[inline(never)]
+    fn start_sobol(&mut self, seed: u64, pixel_index: u64, sample_index: u64, domain: u64) {
+        self.key = mix64(
+            mix64(seed ^ 0x2545_f491_4f6c_dd1d)
+                ^ mix64(pixel_index.wrapping_add(domain.wrapping_mul(0xa076_1d64_78bd_642f))),
+        );
+        self.rev_index = (sample_index as u32).reverse_bits();
+        self.dim = 0;
+    }
+
+    /// A uniform number in [0, 1).
+    ///
+    /// The Sobol draws are out of line so that the independent sampler's draw stays a few inlined
+    /// instructions (a branch more than before the Sobol sampler existed).
+    #[inline(always)]
+    pub fn next_1d(&mut self) -> f32 {
+        if self.dim < SOBOL_SLOTS {
+            return to_unit(self.sobol_1d());
+        }
+        to_unit(self.rng.next_u32())
+    }
+
+    /// A uniform point of [0, 1)².
+    #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
-        let x = self.next_1d();
-        Vec2::new(x, self.next_1d())
+        if self.dim < SOBOL_SLOTS {
+            let (x, y) = self.sobol_2d();
+            return Vec2::new(to_unit(x), to_unit(y));
+        }
+        let x = to_unit(self.rng.next_u32());
+        Vec2::new(x, to_unit(self.rng.next_u32()))
+    }
+
+    #[inline(never)]
+    fn sobol_1d(&mut self) -> u32 {
+        let x = sobol::slot_1d(self.key, self.rev_index, self.dim);
+        self.dim += 1;
+        x
+    }
+
+    #[inline(never)]
+    fn sobol_2d(&mut self) -> (u32, u32) {
+        let p = sobol::slot_2d(self.key, self.rev_index, self.dim);
+        self.dim += 1;
+        p
     }
 }
 
