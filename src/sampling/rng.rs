@@ -51,8 +51,8 @@ pub struct Sampler {
     key: u64,
     /// Sobol: the bit-reversed sample index (the unshuffled dimension-0 point).
     rev_index: u32,
-    /// Sobol: the next slot; draws are scrambled while it is below [`SOBOL_SLOTS`], which it always is not
-    /// for the independent sampler.
+    /// Sobol: the next slot; draws are scrambled while it is below [`SOBOL_SLOTS`] (the independent
+    /// sampler starts at [`SOBOL_SLOTS`]: never).
     dim: u32,
 }
 
@@ -79,8 +79,8 @@ impl Sampler {
     }
 
     /// The stream of `kind` for sample `sample_index` of pixel `pixel_index` under `seed` (see [`Self::new`]).
-    /// The Sobol sequence is indexed by the sample index itself, so sample ranges rendered apart (reference
-    /// parts, resumed checkpoints) continue one sequence.
+    /// The Sobol sequence is indexed by the sample index itself (its low 32 bits), so sample ranges rendered
+    /// apart (reference parts, resumed checkpoints) continue one sequence.
     #[inline]
     pub fn with_kind(
         kind: SamplerKind,
