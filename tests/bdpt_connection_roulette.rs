@@ -135,3 +135,61 @@ fn per_strategy_renders_trace_every_connection() {
     assert_eq!(ra, rb, "ray counts differ");
     assert!(a == b, "images differ");
 }
+
+fn veach(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_veach"))
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("cannot run veach")
+}
+
+/// `--connection-roulette` reaches the renderer (κ = 0 and the default give other images from one seed),
+/// is recorded in the EXR header, and a bad value is an error naming the flag, with no output written.
+#[test]
+fn the_command_line_sets_and_records_kappa() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.json");
+    let sc = scene.to_str().unwrap();
+    let out = |name: &str| dir.path().join(name);
+    let run = |extra: &[&str], o: &std::path::Path| {
+        let mut args = vec![
+            "render",
+            sc,
+            "--integrator",
+            "bdpt",
+            "--resolution",
+            "24x24",
+            "--spp",
+            "4",
+            "--threads",
+            "1",
+            "-q",
+            "-o",
+            o.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        veach(&args)
+    };
+    let read = |p: &std::path::Path| veach::film::output::read_exr(p).expect("exr");
+    for (extra, name) in [
+        (&[][..], "default.exr"),
+        (&["--connection-roulette", "0"][..], "zero.exr"),
+    ] {
+        let o = run(extra, &out(name));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let (a, b) = (read(&out("default.exr")), read(&out("zero.exr")));
+    assert_eq!(a.meta("veach.connection_roulette"), Some("0.2"));
+    assert_eq!(b.meta("veach.connection_roulette"), Some("0"));
+    assert_ne!(
+        a.layer(""),
+        b.layer(""),
+        "the roulette changed no pixel: the flag does not reach the renderer"
+    );
+    let o = run(&["--connection-roulette=-1"], &out("never.exr"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("--connection-roulette"), "{err}");
+    assert!(!out("never.exr").exists());
+}

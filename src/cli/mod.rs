@@ -128,6 +128,12 @@ pub struct EstimatorArgs {
     /// they come from batch means, and a scrambled sequence's batches are not independent.
     #[arg(long, value_enum)]
     pub sampler: Option<SamplerArg>,
+    /// BDPT only: Russian roulette on connection shadow rays; a connection from a camera vertex t ≥ 2 whose
+    /// weighted contribution is below KAPPA × the sample's estimate so far traces its ray with probability
+    /// contribution / threshold (unbiased; see benches/README.md, "BDPT connections by Russian roulette").
+    /// 0 traces every ray [default: 0.2].
+    #[arg(long, value_name = "KAPPA", value_parser = parse_connection_roulette)]
+    pub connection_roulette: Option<f32>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -168,7 +174,9 @@ impl EstimatorArgs {
             inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
             sampler: self.sampler.map_or(default_sampler, SamplerArg::kind),
-            ..Default::default()
+            connection_roulette: self
+                .connection_roulette
+                .unwrap_or(crate::integrators::bdpt::CONNECTION_ROULETTE),
         })
     }
 
@@ -201,10 +209,27 @@ pub fn replay_command(
     if settings.sampler != DEFAULT_RENDER_SAMPLER {
         c.push_str(&format!(" --sampler {}", settings.sampler.name()));
     }
+    if settings.kind == IntegratorKind::Bdpt
+        && settings.connection_roulette != crate::integrators::bdpt::CONNECTION_ROULETTE
+    {
+        c.push_str(&format!(
+            " --connection-roulette {}",
+            settings.connection_roulette
+        ));
+    }
     for (k, v) in defines {
         c.push_str(&format!(" -D {k}={v}"));
     }
     c
+}
+
+fn parse_connection_roulette(s: &str) -> std::result::Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(k) if k.is_finite() && k >= 0.0 => Ok(k),
+        _ => Err(format!(
+            "'{s}': expected a finite number >= 0 (0 traces every connection's ray)"
+        )),
+    }
 }
 
 /// The most worker threads accepted.

@@ -358,6 +358,12 @@ pub fn metadata(
         ),
         ("veach.bad_samples".into(), out.stats.bad.count.to_string()),
     ];
+    if i.kind == IntegratorKind::Bdpt {
+        meta.push((
+            "veach.connection_roulette".into(),
+            i.connection_roulette.to_string(),
+        ));
+    }
     // one attribute per estimator with bad samples, e.g. veach.bad_samples.s2t3 = "count=4 first_pixel=5,6 first_sample=7"
     for r in out.stats.bad_by_estimator.rows() {
         let key = if r.long_strategies {
