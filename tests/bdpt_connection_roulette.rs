@@ -13,6 +13,7 @@
 mod common;
 
 use common::blocks::{grid_cell, region_mean};
+use common::run_veach as veach;
 use common::{scenes, settings, MeanStderr};
 use veach::integrators::{AuxRequest, IntegratorKind};
 use veach::render::{render, RenderOutput, RenderSettings};
@@ -134,14 +135,6 @@ fn per_strategy_renders_trace_every_connection() {
     let (b, rb) = run(AGGRESSIVE);
     assert_eq!(ra, rb, "ray counts differ");
     assert!(a == b, "images differ");
-}
-
-fn veach(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_veach"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("cannot run veach")
 }
 
 /// `--connection-roulette` reaches the renderer (κ = 0 and the default give other images from one seed),

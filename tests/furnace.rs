@@ -6,7 +6,6 @@
 mod common;
 
 use common::{block_images, pixel_stats, region_stats, settings};
-use veach::camera::Camera;
 use veach::integrators::IntegratorKind;
 use veach::render::RenderSettings;
 use veach::scene::Scene;
@@ -45,24 +44,6 @@ fn rounding(spp: u32) -> f64 {
     spp as f64 * 2f64.powi(-24) + 2f64.powi(-15)
 }
 
-/// The scene's camera replaced by a 4 × 4 pinhole at the same place with a 120° field of view: every pixel
-/// is still tested, and light tracing lands ~3× more of its connections on the film than at 60°.
-fn small_wide(mut scene: Scene) -> Scene {
-    let c = &scene.camera;
-    scene.camera = Camera::new(
-        c.position,
-        c.position + c.frame.n,
-        c.frame.t,
-        120.0,
-        4,
-        4,
-        0.0,
-        1.0,
-    )
-    .expect("camera");
-    scene
-}
-
 /// Renders the blocks and checks every pixel and the image mean against `want`.
 fn check_furnace(scene: &Scene, s: &RenderSettings, want: f64, what: &str) {
     let images = block_images(scene, s, BLOCKS);
@@ -89,7 +70,7 @@ fn analytic_sphere_furnace_converges_for_every_integrator() {
     // ρ = 0.8 and D = 6: each further segment would add 7% (ρ⁶ / (1 − ρ⁶)), far beyond the error bound, so the
     // depth convention is checked too
     let (rho, le, d) = (0.8, 1.0, 6);
-    let scene = small_wide(common::scenes::furnace(rho, le, 8));
+    let scene = common::scenes::small_wide(common::scenes::furnace(rho, le, 8));
     let want = expected(le as f64, rho as f64, d);
     for kind in KINDS {
         let s = settings(kind, spp(kind), d, 11);
@@ -101,7 +82,7 @@ fn analytic_sphere_furnace_converges_for_every_integrator() {
 fn furnace_with_russian_roulette_stays_unbiased() {
     // roulette from the second segment on, with a long path limit: still the exact finite sum
     let (rho, le, d) = (0.5, 2.0, 12);
-    let scene = small_wide(common::scenes::furnace(rho, le, 8));
+    let scene = common::scenes::small_wide(common::scenes::furnace(rho, le, 8));
     let want = expected(le as f64, rho as f64, d);
     for kind in KINDS {
         let mut s = settings(kind, spp(kind), d, 23);
@@ -116,7 +97,7 @@ fn mesh_furnace_converges_for_every_integrator() {
     // furnace. (The builder oriented the emitting triangles from the winding and the inward normals, which
     // agree, so dropping the normals afterwards changes no light's orientation.)
     let (rho, le, d) = (0.7, 1.5, 5);
-    let mut scene = small_wide(common::scenes::furnace_mesh(rho, le, 8));
+    let mut scene = common::scenes::small_wide(common::scenes::furnace_mesh(rho, le, 8));
     for m in &mut scene.meshes {
         m.normals = None;
     }
@@ -133,7 +114,7 @@ fn smooth_mesh_furnace_agrees_between_integrators() {
     // the geometric one), but radiance (path), importance (light) and their combination (bdpt) measure the same
     // image when the adjoint BSDF carries Veach's shading-normal correction.
     let (rho, le, d) = (0.7, 1.5, 5);
-    let scene = small_wide(common::scenes::furnace_mesh(rho, le, 8));
+    let scene = common::scenes::small_wide(common::scenes::furnace_mesh(rho, le, 8));
     let est: Vec<_> = KINDS
         .iter()
         .map(|&kind| {

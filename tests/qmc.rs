@@ -11,8 +11,8 @@
 mod common;
 
 use common::chi2::{chi2_survival, significance};
+use common::run_veach as veach;
 use common::{block_images, pixel_stats, region_stats, settings};
-use veach::camera::Camera;
 use veach::integrators::IntegratorKind;
 use veach::render::{render, render_into, RenderSettings};
 use veach::sampling::rng::SOBOL_SLOTS;
@@ -185,29 +185,12 @@ fn with_sampler(mut s: RenderSettings, kind: SamplerKind) -> RenderSettings {
     s
 }
 
-/// The furnace's camera replaced by a 4 × 4 pinhole with a 120° field of view (as tests/furnace.rs).
-fn small_wide(mut scene: Scene) -> Scene {
-    let c = &scene.camera;
-    scene.camera = Camera::new(
-        c.position,
-        c.position + c.frame.n,
-        c.frame.t,
-        120.0,
-        4,
-        4,
-        0.0,
-        1.0,
-    )
-    .expect("camera");
-    scene
-}
-
 #[test]
 fn furnace_converges_with_sobol() {
     // the flat-shaded mesh furnace, an exact furnace (the analytic sphere has almost zero variance for the
     // path tracer, see tests/furnace.rs)
     let (rho, le, d) = (0.8f32, 1.0f32, 6u32);
-    let mut scene = small_wide(common::scenes::furnace_mesh(rho, le, 8));
+    let mut scene = common::scenes::small_wide(common::scenes::furnace_mesh(rho, le, 8));
     for m in &mut scene.meshes {
         m.normals = None;
     }
@@ -345,14 +328,6 @@ fn sample_ranges_continue_one_sequence() {
 
 // ---------------------------------------------------------------------------------------------------------
 // the command line: --sampler recorded, merged parts and checkpoints of another sampler refused, replay lines
-
-fn veach(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_veach"))
-        .args(args)
-        .stdin(std::process::Stdio::null())
-        .output()
-        .expect("cannot run veach")
-}
 
 fn meta(path: &std::path::Path, key: &str) -> String {
     veach::film::output::read_exr(path)

@@ -234,9 +234,9 @@ pub fn sample_pixel(
 }
 
 /// Sample `sample_index` of pixel (px, py) under `seed`, with its random streams keyed as the render loop
-/// keys them (see [`Sampler::with_kind`]), of the kind `settings.sampler`: the camera stream is domain 0, the light subpath's domain 1. The
-/// path tracer has no light subpath, so its second stream is not built. Same result as [`sample_pixel`]
-/// with those two streams.
+/// keys them (see [`Sampler::with_kind`]), of the kind `settings.sampler`: the camera stream is domain 0,
+/// the light subpath's domain 1. The path tracer has no light subpath, so its second stream is not built.
+/// Same result as [`sample_pixel`] with those two streams.
 #[inline(always)]
 pub fn sample_pixel_keyed(
     scene: &Scene,

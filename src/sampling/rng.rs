@@ -21,14 +21,6 @@ impl SamplerKind {
             SamplerKind::Sobol => "sobol",
         }
     }
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "independent" => Some(SamplerKind::Independent),
-            "sobol" => Some(SamplerKind::Sobol),
-            _ => None,
-        }
-    }
 }
 
 /// How many draws (calls of [`Sampler::next_1d`] or [`Sampler::next_2d`]) of a sample the Sobol sampler

@@ -193,3 +193,12 @@ pub fn assert_agree_resolved(a: &MeanStderr, b: &MeanStderr, k: f64, resolve: f6
     );
     assert_agree(a, b, k, what);
 }
+
+/// Runs the `veach` binary with `args` (stdin closed) and returns its exit status and output.
+pub fn run_veach(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_veach"))
+        .args(args)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .expect("cannot run veach")
+}

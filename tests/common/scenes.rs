@@ -384,3 +384,21 @@ pub fn bumpy_grid(y: f32, half: f32, n: u32, tilt: f32) -> Mesh {
     }
     m
 }
+
+/// `scene`'s camera replaced by a 4 × 4 pinhole at the same place with a 120° field of view: every pixel is
+/// still tested, and light tracing lands ~3× more of its connections on the film than at 60°.
+pub fn small_wide(mut scene: Scene) -> Scene {
+    let c = &scene.camera;
+    scene.camera = Camera::new(
+        c.position,
+        c.position + c.frame.n,
+        c.frame.t,
+        120.0,
+        4,
+        4,
+        0.0,
+        1.0,
+    )
+    .expect("camera");
+    scene
+}
