@@ -91,6 +91,10 @@ impl std::fmt::Display for SampleRanges {
 pub struct RenderIdentity {
     pub scene: String,
     pub scene_hash: String,
+    /// The hash of the scene file and its `-D` parameters alone ([`crate::cli::SceneHash::legacy`]), which
+    /// references written before meshes and textures were hashed stored as `scene_hash`: it lets such a part be
+    /// merged with a newer one of the same scene file. `None` when not recorded (those older references).
+    pub scene_file_hash: Option<String>,
     pub resolution: (u32, u32),
     pub integrator: String,
     pub mis: String,
@@ -123,8 +127,33 @@ impl RenderIdentity {
             ("sampler", a.sampler.clone(), b.sampler.clone()),
         ]
         .into_iter()
-        .filter(|(_, x, y)| x != y)
+        .filter(|(what, x, y)| x != y && !(*what == "scene" && self.same_scene_file(other)))
         .collect()
+    }
+
+    /// One of the two names its scene by the scene file's hash alone (written before meshes and textures were
+    /// hashed) and the other, newer one records that same scene-file hash: the scene file is the same, the
+    /// files it names could not be compared.
+    pub fn same_scene_file(&self, other: &RenderIdentity) -> bool {
+        self.scene_hash != other.scene_hash
+            && (other.scene_file_hash.as_deref() == Some(self.scene_hash.as_str())
+                || self.scene_file_hash.as_deref() == Some(other.scene_hash.as_str()))
+    }
+
+    /// The hash a merge of parts naming their scene by `self` and `other` can vouch for: the weaker,
+    /// scene-file-only one when they differ ([`Self::same_scene_file`]).
+    fn weaker_scene_hash(&self, other: &RenderIdentity) -> RenderIdentity {
+        let mut id = self.clone();
+        if self.same_scene_file(other) {
+            let file_only = if self.scene_file_hash.as_deref() == Some(other.scene_hash.as_str()) {
+                other.scene_hash.clone()
+            } else {
+                self.scene_hash.clone()
+            };
+            id.scene_hash = file_only.clone();
+            id.scene_file_hash = Some(file_only);
+        }
+        id
     }
 }
 
@@ -225,6 +254,9 @@ impl Reference {
                 format!("{:.6}", mean_relative_stderr(&img, &var)),
             ),
         ];
+        if let Some(h) = &id.scene_file_hash {
+            m.push(("veach.scene_file_hash".into(), h.clone()));
+        }
         m.extend(self.extra.iter().cloned());
         m
     }
@@ -312,6 +344,7 @@ impl Reference {
         let identity = RenderIdentity {
             scene: meta("veach.scene")?,
             scene_hash: meta("veach.scene_hash")?,
+            scene_file_hash: img.meta("veach.scene_file_hash").map(str::to_string),
             resolution: (w, h),
             integrator: meta("veach.integrator")?,
             mis: meta("veach.mis")?,
@@ -346,18 +379,29 @@ impl Reference {
         })
     }
 
-    /// Combines renders of disjoint sample ranges of the same scene and settings into their union.
+    /// Combines renders of disjoint sample ranges of the same scene and settings into their union. A part
+    /// that names its scene by the scene file's hash alone (written before meshes and textures were hashed)
+    /// merges with newer parts recording that hash ([`RenderIdentity::same_scene_file`]); the union then
+    /// carries the scene-file hash, the most it can vouch for (`veach merge` warns).
     pub fn merge(parts: &[(std::path::PathBuf, Reference)]) -> Result<Reference> {
-        let (first_path, first) = parts.first().ok_or_else(|| anyhow!("nothing to merge"))?;
+        let (_, first) = parts.first().ok_or_else(|| anyhow!("nothing to merge"))?;
         let mut out = first.clone();
         out.extra.clear();
+        for (_, r) in &parts[1..] {
+            out.identity = out.identity.weaker_scene_hash(&r.identity);
+        }
         for (i, (p, r)) in parts.iter().enumerate().skip(1) {
-            if let Some((what, x, y)) = first.identity.differences(&r.identity).into_iter().next() {
-                bail!(
-                    "{} and {} differ in {what} ({x} vs {y}): they are not parts of one render",
-                    first_path.display(),
-                    p.display()
-                );
+            // every pair: two newer parts must agree on the full hash even when an older part sits between
+            for (q, earlier) in &parts[..i] {
+                if let Some((what, x, y)) =
+                    earlier.identity.differences(&r.identity).into_iter().next()
+                {
+                    bail!(
+                        "{} and {} differ in {what} ({x} vs {y}): they are not parts of one render",
+                        q.display(),
+                        p.display()
+                    );
+                }
             }
             out.ranges = out.ranges.union(&r.ranges).map_err(|e| {
                 // name the earlier parts it collides with, not only the one that revealed the overlap

@@ -296,6 +296,7 @@ fn merged_halves_equal_the_whole_render_in_the_library() {
         let identity = RenderIdentity {
             scene: "small-cornell".into(),
             scene_hash: "0123456789abcdef".into(),
+            scene_file_hash: None,
             resolution: (24, 24),
             integrator: kind.name().into(),
             mis: "balance".into(),
@@ -1217,16 +1218,8 @@ fn error_bars_match_the_spread_of_independent_bdpt_and_light_renders() {
     variance_matches_spread(&scene, IntegratorKind::Light, 64, 16, 1);
 }
 
-/// A reference names its scene by a hash of the scene file **and** of the meshes and textures it names: a
-/// changed mesh file is another scene for `veach compare` and for resuming a checkpoint, while references
-/// written before those files were hashed (their hash covers the scene file alone) are still accepted, with
-/// a warning that says what could not be checked.
-#[test]
-fn a_changed_mesh_file_is_another_scene() {
-    let _g = serial();
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    // a copy of the Cornell box, whose walls, blocks and light are OBJ files
+/// A copy of the Cornell box in `d` (its walls, blocks and light are OBJ files, which the scene hash covers).
+fn mesh_scene_copy(d: &Path) -> PathBuf {
     std::fs::create_dir(d.join("cornell-box")).unwrap();
     for f in ["white.obj", "red.obj", "green.obj", "light.obj"] {
         std::fs::copy(
@@ -1237,6 +1230,142 @@ fn a_changed_mesh_file_is_another_scene() {
     }
     let sc = d.join("cornell-box.json");
     std::fs::copy(scene_file("cornell-box.json"), &sc).unwrap();
+    sc
+}
+
+/// A part written before meshes and textures were hashed (its scene hash covers the scene file alone) merges
+/// with newer parts of the same scene file, which record that hash too; the union says what it can vouch
+/// for (the scene-file hash, so `compare` warns) and `merge` warns, naming the old part. Parts whose full
+/// hashes differ, or an old part of another scene file, are refused.
+#[test]
+fn a_part_hashed_by_its_scene_file_alone_merges_with_newer_parts() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = mesh_scene_copy(d);
+    let file_hash = veach::reference::hash_bytes(&std::fs::read(&sc).unwrap());
+    let part = |range: &str| {
+        let out = d.join(format!("part-{range}.exr"));
+        run_ok(&[
+            "reference",
+            s(&sc),
+            "--sample-range",
+            range,
+            "--resolution",
+            "16x16",
+            "-o",
+            s(&out),
+            "-q",
+        ]);
+        out
+    };
+    let (a, b, c) = (part("0..2"), part("2..4"), part("4..6"));
+    // new parts record the scene-file hash beside the full one
+    let ra = Reference::load(&a).unwrap();
+    assert_eq!(meta(&exr(&a), "veach.scene_file_hash"), file_hash);
+    assert_ne!(ra.identity.scene_hash, file_hash);
+    // `a` as written before the meshes were hashed
+    let mut old = ra.clone();
+    old.identity.scene_hash = file_hash.clone();
+    old.identity.scene_file_hash = None;
+    let old_path = d.join("old.exr");
+    old.save(&old_path).unwrap();
+
+    let new_merged = d.join("new-merged.exr");
+    let o = run_ok(&["merge", s(&a), s(&b), "-o", s(&new_merged)]);
+    assert!(!stderr_of(&o).contains("warning"), "{}", stderr_of(&o));
+    let full = Reference::load(&new_merged).unwrap();
+    assert_eq!(full.identity.scene_hash, ra.identity.scene_hash);
+
+    for order in [[&old_path, &b], [&b, &old_path]] {
+        let out = d.join("merged.exr");
+        let _ = std::fs::remove_file(&out);
+        let o = run_ok(&["merge", s(order[0]), s(order[1]), "-o", s(&out)]);
+        let e = stderr_of(&o);
+        assert!(
+            e.contains("warning") && e.contains(s(&old_path)) && !e.contains(s(&b)),
+            "{e}"
+        );
+        let m = Reference::load(&out).unwrap();
+        assert_eq!(m.identity.scene_hash, file_hash);
+        assert_eq!(
+            m.identity.scene_file_hash.as_deref(),
+            Some(file_hash.as_str())
+        );
+        assert_eq!(m.ranges, SampleRanges::single(0, 4));
+        // the same samples as the merge of the new parts (sums in another order: rounding only)
+        let (r, i) = max_rel_diff(&d64s(&m.film.sum), &d64s(&full.film.sum));
+        assert!(r < 1e-12, "pixel {i} differs by {r:e}");
+        assert_eq!(m.film.count, full.film.count);
+        assert_eq!(m.film.batches, full.film.batches);
+    }
+    // the union can be merged again with a newer part, and `compare` says what it could not check
+    let merged = d.join("merged.exr");
+    let all = d.join("all.exr");
+    run_ok(&["merge", s(&merged), s(&c), "-o", s(&all)]);
+    let o = run_ok(&[
+        "compare",
+        s(&sc),
+        "--reference",
+        s(&all),
+        "--spp",
+        "2",
+        "--steps",
+        "1",
+        "--out",
+        s(&d.join("cmp")),
+        "-q",
+    ]);
+    assert!(
+        stderr_of(&o).contains("meshes and textures"),
+        "{}",
+        stderr_of(&o)
+    );
+
+    // refused: two new parts whose full hashes differ (a mesh changed between them), and an old part of
+    // another scene file; nothing written
+    let mut edited = Reference::load(&b).unwrap();
+    edited.identity.scene_hash = "00000000deadbeef".into();
+    let edited_path = d.join("edited.exr");
+    edited.save(&edited_path).unwrap();
+    let mut foreign = old.clone();
+    foreign.identity.scene_hash = "0123456789abcdef".into();
+    foreign.ranges = SampleRanges::single(2, 4);
+    let foreign_path = d.join("foreign.exr");
+    foreign.save(&foreign_path).unwrap();
+    let never = d.join("never.exr");
+    for bad in [&edited_path, &foreign_path] {
+        run_refused(
+            &["merge", s(&a), s(bad), "-o", s(&never)],
+            &[s(&a), s(bad), "scene"],
+        );
+        assert!(!never.exists());
+    }
+    // an old part cannot tell the two new ones apart, but they can: refused with the old part between them
+    run_refused(
+        &[
+            "merge",
+            s(&c),
+            s(&old_path),
+            s(&edited_path),
+            "-o",
+            s(&never),
+        ],
+        &[s(&c), s(&edited_path), "scene"],
+    );
+    assert!(!never.exists());
+}
+
+/// A reference names its scene by a hash of the scene file **and** of the meshes and textures it names: a
+/// changed mesh file is another scene for `veach compare` and for resuming a checkpoint, while references
+/// written before those files were hashed (their hash covers the scene file alone) are still accepted, with
+/// a warning that says what could not be checked.
+#[test]
+fn a_changed_mesh_file_is_another_scene() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sc = mesh_scene_copy(d);
     let scene_bytes = std::fs::read(&sc).unwrap();
 
     // the committed references name their scenes with the full hash (in the manifest and in their EXR

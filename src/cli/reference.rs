@@ -84,9 +84,10 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
     if range_end - range_start > u32::MAX as u64 {
         bail!("a sample range holds at most {} samples", u32::MAX);
     }
-    let identity = RenderIdentity {
+    let mut identity = RenderIdentity {
         scene: a.scene.display().to_string(),
         scene_hash: hash.hash.clone(),
+        scene_file_hash: Some(hash.legacy.clone()),
         resolution: (w, h),
         integrator: kind.name().into(),
         mis: integrator.mis.name().into(),
@@ -119,12 +120,14 @@ pub fn run(a: ReferenceArgs) -> Result<i32> {
             let scene_file_only = hash.matches(&r.identity.scene_hash) == HashMatch::SceneFileOnly;
             if scene_file_only {
                 eprintln!("{}", scene_file_only_warning(cp, &a.scene));
+                // the finished reference can vouch for no more than the samples it continues
+                identity.scene_hash = r.identity.scene_hash.clone();
+                identity.scene_file_hash = Some(r.identity.scene_hash.clone());
             }
             let differ: Vec<String> = r
                 .identity
                 .differences(&identity)
                 .into_iter()
-                .filter(|(what, _, _)| !(scene_file_only && *what == "scene"))
                 .map(|(what, x, y)| format!("{what} ({x} vs {y})"))
                 .collect();
             if !differ.is_empty() {
@@ -324,6 +327,19 @@ pub fn run_merge(a: MergeArgs) -> Result<i32> {
         parts.push((p.clone(), r));
     }
     let merged = Reference::merge(&parts)?;
+    // parts written before meshes and textures were hashed name the scene by its file alone: merged under that
+    let file_only: Vec<String> = parts
+        .iter()
+        .filter(|(_, r)| r.identity.scene_hash == merged.identity.scene_hash)
+        .map(|(p, _)| p.display().to_string())
+        .collect();
+    if file_only.len() < parts.len() {
+        eprintln!(
+            "warning: {} written before veach hashed the meshes and textures of a scene: merged under the scene \
+             file's hash; the files the scene names are not known to be the same in every part",
+            file_only.join(", ") + if file_only.len() == 1 { " was" } else { " were" }
+        );
+    }
     merged.save(&a.output)?;
     let rel = mean_relative_stderr(&merged.film.image(), &merged.film.variance_of_mean());
     eprintln!(
