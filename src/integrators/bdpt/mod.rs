@@ -245,6 +245,21 @@ pub fn sample(
                     continue;
                 }
             }
+            // w ≤ 1, so q = max(w · C*) / τ ≤ max(C*) / τ (rounding is monotone): when the unweighted
+            // contribution is already below τ, the roulette's uniform number is drawn before the weight (it
+            // is drawn in exactly the cases it would be drawn after), and one at or above that bound rejects
+            // the connection whatever its weight, which is then not computed
+            let mut u = None;
+            if roulette {
+                let c_max = conn.c.max_element();
+                if c_max < tau {
+                    let x = light_sampler.next_1d();
+                    if x >= c_max / tau {
+                        continue;
+                    }
+                    u = Some(x);
+                }
+            }
             let sampled = conn.resampled.then_some(&endpoint);
             let w = weight_of_join(
                 scene,
@@ -260,7 +275,7 @@ pub fn sample(
                 let m = (conn.c * w).max_element();
                 if m < tau {
                     q = m / tau;
-                    if light_sampler.next_1d() >= q {
+                    if u.unwrap_or_else(|| light_sampler.next_1d()) >= q {
                         continue;
                     }
                 }
