@@ -86,20 +86,8 @@ pub enum Bsdf {
 
 impl Bsdf {
     /// f_s(wo, wi) of the non-delta lobes (delta lobes evaluate to zero for any pair of directions).
-    ///
-    /// The diffuse case (a comparison and a multiplication) is inlined at every caller; the others, whose
-    /// microfacet arms made LLVM keep the whole match out of line, are one call away
-    /// ([`Self::eval_glossy`]). [`Self::pdf`] is split the same way.
-    #[inline(always)]
+    #[inline]
     pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
-        match self {
-            Bsdf::Diffuse(b) => b.eval(wo, wi, mode),
-            _ => self.eval_glossy(wo, wi, mode),
-        }
-    }
-
-    #[inline(never)]
-    fn eval_glossy(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
         match self {
             Bsdf::Diffuse(b) => b.eval(wo, wi, mode),
             Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_) => Rgb::ZERO,
@@ -110,17 +98,9 @@ impl Bsdf {
     }
 
     /// Solid-angle density of sampling `wi` through the non-delta lobes (including the probability of
-    /// choosing them). Diffuse inline, the rest out of line, as in [`Self::eval`].
-    #[inline(always)]
+    /// choosing them).
+    #[inline]
     pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
-        match self {
-            Bsdf::Diffuse(b) => b.pdf(wo, wi, mode),
-            _ => self.pdf_glossy(wo, wi, mode),
-        }
-    }
-
-    #[inline(never)]
-    fn pdf_glossy(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
         match self {
             Bsdf::Diffuse(b) => b.pdf(wo, wi, mode),
             Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_) => 0.0,
