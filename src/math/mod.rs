@@ -3,7 +3,6 @@
 mod frame;
 mod ray;
 mod transform;
-pub mod trig;
 
 pub use frame::Frame;
 pub use ray::{offset_ray_origin, Ray};

@@ -5,8 +5,7 @@
 //! The arithmetic is in double precision: the solid angle is a difference of angle sums near 2π and the
 //! inversion divides small quantities, both of which lose most of single precision's digits for the small
 //! and the grazing rectangles. Callers still fall back to area sampling where even that is fragile (see
-//! [`SphericalRectangle::new`]). Its one atan2 per set-up and one sin/cos per sample are
-//! [`crate::math::trig`]'s, inline, within an ulp of libm's.
+//! [`SphericalRectangle::new`]).
 use glam::{DVec3, Vec2, Vec3};
 use std::f64::consts::PI;
 
@@ -115,9 +114,7 @@ impl Corners {
     /// square roots and one atan2 instead of four normalizations and four acos, with no loss of precision
     /// near γ = 0 or π. (In the plane of the rectangle, z0 = 0, every sine vanishes and the product of
     /// the cosines is a square: Ω = 0, declined.)
-    // always inline: out of line, it reloads the corners its caller has just stored in pieces (a
-    // store-to-load forwarding stall on every set-up)
-    #[inline(always)]
+    #[inline]
     fn solid_angle(&self) -> Option<(Rotation, f64)> {
         let Corners { x0, x1, y0, y1, z0 } = *self;
         let h = -z0;
@@ -126,7 +123,7 @@ impl Corners {
         let r01 = rotate((x1 * y0, h * r(x1, y0)), (-x1 * y1, h * r(x1, y1)));
         let r23 = rotate((x0 * y1, h * r(x0, y1)), (-x0 * y0, h * r(x0, y0)));
         let (c, s) = rotate(r01, r23);
-        let g = crate::math::trig::atan2(s, c);
+        let g = s.atan2(c);
         let solid_angle = if g < 0.0 { g + 2.0 * PI } else { g };
         (MIN_SOLID_ANGLE..=MAX_SOLID_ANGLE)
             .contains(&solid_angle)
@@ -181,7 +178,7 @@ impl SphericalRectangle {
         let (u, v) = (u.x as f64, u.y as f64);
         // the sub-rectangle [x0, xu] × [y0, y1] has solid angle u·Ω: eq. 4 solved for its edge's angle
         // au = u·Ω + k, whose sine and cosine follow from those of u·Ω by the angle-addition formulas
-        let (su, cu) = crate::math::trig::sin_cos(u * self.solid_angle);
+        let (su, cu) = (u * self.solid_angle).sin_cos();
         let s = su * self.cos_k + cu * self.sin_k;
         let c = cu * self.cos_k - su * self.sin_k;
         // cos γ_u of the paper, written without the division by sin(au) (so au = π gives no 0 · ∞):
