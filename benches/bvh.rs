@@ -1,4 +1,4 @@
-//! Ray throughput of the BVH wrapper (`veach::geometry::Accel`, an obvhs CWBVH) on a procedurally generated
+//! Ray throughput of the BVH wrapper (`veach::geometry::Accel`, veach's wide BVH built from obvhs's BVH2) on a procedurally generated
 //! mesh of about one million triangles: a UV sphere with a bumpy, noise-like displacement.
 //!
 //! Three ray sets, all generated before timing:
@@ -345,7 +345,7 @@ fn bench_bvh<M: Measurement>(c: &mut Criterion<M>) {
     let build = t0.elapsed();
     let b = accel.bounds();
     eprintln!(
-        "bvh: {} triangles, CWBVH built in {:.2} s, {:?} kernel; bounds {:?} .. {:?}",
+        "bvh: {} triangles, wide BVH built in {:.2} s, {:?} kernel; bounds {:?} .. {:?}",
         accel.triangle_count(),
         build.as_secs_f64(),
         accel.kernel(),

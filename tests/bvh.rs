@@ -806,3 +806,172 @@ fn intersect_triangle_matches_the_scalar_watertight_test_bitwise() {
     // one in six is aimed at b1 up to 1.2, partly outside (24 % hit in all)
     assert!(hits > n / 6 && hits < n / 2, "{hits} of {n} hit");
 }
+
+// The tests below were added with veach's own wide BVH (src/geometry/wide.rs): its collapse puts up to 12
+// triangles in a leaf and splits leaves to fill free child slots, and its traversal sorts children by
+// entry distance and drops those beyond the closest hit, so they probe empty and one-triangle trees, exact
+// ties (coincident triangles in one leaf and across leaves), degenerate triangles and grazing rays.
+
+#[test]
+fn an_empty_scene_has_no_hits() {
+    for meshes in [vec![], vec![Mesh::default()]] {
+        for k in Kernel::available() {
+            let accel = Accel::with_kernel(&meshes, &[], k);
+            assert_eq!(accel.triangle_count(), 0);
+            let mut r = Sampler::new(11, 0, 0, 0);
+            for _ in 0..100 {
+                let ray = Ray::new(
+                    rand_in(&mut r, Vec3::splat(-1.0), Vec3::splat(1.0)),
+                    rand_dir(&mut r),
+                    f32::INFINITY,
+                );
+                assert!(accel.closest_hit(&ray).is_none(), "{k:?}: {ray:?}");
+                assert!(!accel.any_hit(&ray), "{k:?}: {ray:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_single_triangle_matches_brute_force() {
+    let m = Mesh {
+        positions: vec![
+            Vec3::new(-1.0, -0.5, 0.3),
+            Vec3::new(1.5, -0.2, -0.4),
+            Vec3::new(0.1, 1.2, 0.2),
+        ],
+        indices: vec![[0, 1, 2]],
+        ..Mesh::default()
+    };
+    let s = Scene {
+        meshes: vec![m],
+        spheres: vec![],
+    };
+    check_scene(&s, 400, 12, "single triangle");
+}
+
+#[test]
+fn coincident_triangles_and_full_leaves_match_brute_force() {
+    // Every triangle three times (exact ties, in one leaf or in neighbouring ones), densely packed so the
+    // SAH makes leaves of many triangles.
+    let mut r = Sampler::new(13, 0, 0, 0);
+    let soup = random_soup(&mut r, 1500, 2.0, 1.0, Vec3::new(0.5, -0.25, 0.0));
+    let mut m = soup.clone();
+    for copy in 1..3 {
+        let base = copy * soup.positions.len() as u32;
+        m.positions.extend(&soup.positions);
+        m.indices
+            .extend(soup.indices.iter().map(|t| t.map(|i| i + base)));
+    }
+    let s = Scene {
+        meshes: vec![m, icosphere(3)],
+        spheres: vec![],
+    };
+    check_scene(&s, 600, 14, "coincident triangles");
+}
+
+#[test]
+fn degenerate_triangles_are_never_hit_and_hide_nothing() {
+    // Triangles of zero area (a repeated vertex, three collinear vertices, one point) among ordinary ones:
+    // brute force never hits them, and the BVH must still find every ordinary triangle around them.
+    let mut r = Sampler::new(15, 0, 0, 0);
+    let mut m = random_soup(&mut r, 800, 5.0, 2.0, Vec3::ZERO);
+    for i in 0..600 {
+        let a = rand_in(&mut r, Vec3::splat(-5.0), Vec3::splat(5.0));
+        let b = a + rand_dir(&mut r) * 0.5;
+        let c = match i % 3 {
+            0 => b,
+            1 => a + (b - a) * 0.25,
+            _ => a,
+        };
+        let base = m.positions.len() as u32;
+        m.positions.extend([a, if i % 3 == 2 { a } else { b }, c]);
+        m.indices.push([base, base + 1, base + 2]);
+    }
+    let s = Scene {
+        meshes: vec![m],
+        spheres: vec![],
+    };
+    let accel = accels(&s);
+    let mut hits = 0;
+    for i in 0..3000 {
+        let o = rand_in(&mut r, Vec3::splat(-7.0), Vec3::splat(7.0));
+        // aimed at a vertex or the middle of a random triangle (degenerate ones included), or random
+        let tri = s.meshes[0].triangle((r.next_1d() * 1400.0) as usize % 1400);
+        let target = if i % 3 == 0 {
+            tri[0]
+        } else {
+            (tri[0] + tri[1] + tri[2]) / 3.0
+        };
+        let d = if i % 3 == 2 {
+            rand_dir(&mut r)
+        } else {
+            (target - o).normalize_or_zero()
+        };
+        if d == Vec3::ZERO {
+            continue;
+        }
+        let ray = Ray::new(o, d, f32::INFINITY);
+        hits += check_ray(&s, &accel, &ray, &format!("degenerate soup, ray {i}")) as usize;
+    }
+    assert!(hits > 300, "{hits}");
+}
+
+#[test]
+fn grazing_rays_over_a_tessellated_plane_match_brute_force() {
+    // A 64×64 grid of quads in z = 0 (8,192 triangles sharing edges and vertices) and rays at angles down to
+    // 1e-6 rad from its plane, aimed at points of it, along and across the grid lines: the slab test of the
+    // flat boxes (zero extent in z) and the closest-hit order of the many leaves along such a ray.
+    let n = 64;
+    let mut m = Mesh::default();
+    for y in 0..=n {
+        for x in 0..=n {
+            m.positions
+                .push(Vec3::new(x as f32 / 8.0 - 4.0, y as f32 / 8.0 - 4.0, 0.0));
+        }
+    }
+    for y in 0..n {
+        for x in 0..n {
+            let i = y * (n + 1) + x;
+            m.indices.push([i, i + 1, i + n + 2]);
+            m.indices.push([i, i + n + 2, i + n + 1]);
+        }
+    }
+    let s = Scene {
+        meshes: vec![m],
+        spheres: vec![],
+    };
+    let accel = accels(&s);
+    let mut r = Sampler::new(16, 0, 0, 0);
+    let mut hits = 0;
+    for i in 0..3000 {
+        let target = rand_in(&mut r, Vec3::new(-3.9, -3.9, 0.0), Vec3::new(3.9, 3.9, 0.0));
+        let target = if i % 4 == 0 {
+            // on a grid line
+            Vec3::new((target.x * 8.0).round() / 8.0, target.y, 0.0)
+        } else {
+            target
+        };
+        let angle = 10f32.powf(-1.0 - 5.0 * r.next_1d());
+        let phi = if i % 3 == 0 {
+            (i % 8) as f32 * std::f32::consts::FRAC_PI_4
+        } else {
+            std::f32::consts::TAU * r.next_1d()
+        };
+        let side = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let d = Vec3::new(
+            phi.cos() * angle.cos(),
+            phi.sin() * angle.cos(),
+            -side * angle.sin(),
+        );
+        let o = target - d * (1.0 + 4.0 * r.next_1d());
+        let t_max = if i % 5 == 0 {
+            f32::INFINITY
+        } else {
+            (target - o).length() * (0.9 + 0.2 * r.next_1d())
+        };
+        let ray = Ray::new(o, d, t_max);
+        hits += check_ray(&s, &accel, &ray, &format!("grazing ray {i}")) as usize;
+    }
+    assert!(hits > 1000, "{hits}");
+}

@@ -1,14 +1,12 @@
-//! All scene geometry in one acceleration structure: triangles in an obvhs compressed-wide BVH (CWBVH),
-//! walked by veach's own traversal ([`super::cwbvh`]), analytic spheres in an obvhs BVH2 over their bounds.
-//! Primitive slots are reordered once into the BVH's `primitive_indices` order so the traversal closure
-//! indexes triangle data directly.
-use super::cwbvh::{self, BaselineTest, Kernel, NodeTest, StackEntry, TraversalRay, Visit};
-use super::{intersect_triangle_watertight, Bounds3, Mesh, Sphere, TriangleData};
+//! All scene geometry in one acceleration structure: triangles in veach's wide BVH ([`super::wide`]: built by
+//! obvhs as a binary tree, collapsed into nodes of float boxes), analytic spheres in an obvhs BVH2 over their
+//! bounds. Triangles are reordered once into the leaves' slot order so a leaf is a contiguous range of them.
+use super::wide::{self, BaselineTest, Kernel, NodeTest, StackEntry, TraversalRay, WideBvh};
+use super::{Bounds3, Mesh, Sphere, TriangleData};
 use crate::math::Ray;
 use glam::{Vec3, Vec3A};
 use obvhs::{
-    aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, ray::Ray as BvhRay, ray::RayHit, triangle::Triangle,
-    BvhBuildParams,
+    aabb::Aabb, bvh2::Bvh2, ray::Ray as BvhRay, ray::RayHit, triangle::Triangle, BvhBuildParams,
 };
 use std::time::Duration;
 
@@ -31,9 +29,7 @@ pub struct Hit {
 pub struct Accel {
     tris: Vec<TriangleData>,
     tri_ref: Vec<(u32, u32)>,
-    bvh: Option<CwBvh>,
-    /// Depth of `bvh`, the traversal stack it needs.
-    bvh_depth: usize,
+    bvh: Option<WideBvh>,
     /// The node test the triangle BVH's traversal uses (available on this CPU: checked when built).
     kernel: Kernel,
     spheres: Vec<Sphere>,
@@ -86,12 +82,9 @@ impl Accel {
         let bvh = if bvh_tris.is_empty() {
             None
         } else {
-            let mut params = BvhBuildParams::medium_build();
-            params.pre_split = false; // keep primitive_indices a permutation of our triangles
-            let bvh =
-                obvhs::cwbvh::builder::build_cwbvh_from_tris(&bvh_tris, params, &mut build_time);
+            let bvh = wide::build(&bvh_tris);
             // reorder to slot order
-            let order = &bvh.primitive_indices;
+            let order = &bvh.order;
             tris = order.iter().map(|&i| tris[i as usize]).collect();
             tri_ref = order.iter().map(|&i| tri_ref[i as usize]).collect();
             Some(bvh)
@@ -122,12 +115,10 @@ impl Accel {
         } else {
             (spheres.to_vec(), (0..spheres.len() as u32).collect(), None)
         };
-        let bvh_depth = bvh.as_ref().map_or(0, cwbvh::depth);
         Accel {
             tris,
             tri_ref,
             bvh,
-            bvh_depth,
             kernel,
             spheres: spheres_sorted,
             sphere_ids,
@@ -136,19 +127,20 @@ impl Accel {
         }
     }
 
-    /// A traversal stack deep enough for the triangle BVH: `local` (on the caller's stack) unless the tree is
-    /// deeper than [`cwbvh::STACK_SIZE`], then `heap`, allocated here. (Not a closure taking the stack: the
-    /// traversal must be compiled inside the AVX2 functions to inline their node test.)
+    /// A traversal stack deep enough for the triangle BVH `bvh`: `local` (on the caller's stack, left
+    /// uninitialised) unless the tree needs more than [`wide::STACK_SIZE`] entries, then `heap`, allocated
+    /// here. (Not a closure taking the stack: the traversal must be compiled inside the AVX2 functions to
+    /// inline their node test.)
     #[inline(always)]
     fn stack<'a>(
-        &self,
-        local: &'a mut [StackEntry; cwbvh::STACK_SIZE],
+        bvh: &WideBvh,
+        local: &'a mut [StackEntry; wide::STACK_SIZE],
         heap: &'a mut Vec<StackEntry>,
     ) -> &'a mut [StackEntry] {
-        if self.bvh_depth <= cwbvh::STACK_SIZE {
+        if bvh.stack_size <= wide::STACK_SIZE {
             local
         } else {
-            *heap = vec![(0, 0); self.bvh_depth];
+            *heap = vec![StackEntry::uninit(); bvh.stack_size];
             heap
         }
     }
@@ -181,14 +173,14 @@ impl Accel {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
     fn closest_hit_avx2(&self, ray: &Ray) -> Option<Hit> {
-        self.closest_hit_with(cwbvh::Avx2Test::new(), ray)
+        self.closest_hit_with(wide::Avx2Test::new(), ray)
     }
 
     /// [`Self::any_hit`] compiled for AVX2 CPUs, with the AVX2 node test.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
     fn any_hit_avx2(&self, ray: &Ray) -> bool {
-        self.any_hit_with(cwbvh::Avx2Test::new(), ray)
+        self.any_hit_with(wide::Avx2Test::new(), ray)
     }
 
     #[inline(always)]
@@ -200,16 +192,10 @@ impl Accel {
             let tris = &self.tris;
             // The last hit accepted is the closest: the traversal passes the shortened t_max on.
             let mut found = None;
-            let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
-            let stack = self.stack(&mut local, &mut heap);
-            cwbvh::traverse(kernel, bvh, &r, t_max, stack, |slot, t_max| {
-                match intersect_triangle_watertight(&tris[slot as usize], &r.tri, t_max) {
-                    Some((t, b1, b2)) => {
-                        found = Some((slot, t, b1, b2));
-                        Visit::Continue(t)
-                    }
-                    None => Visit::Continue(t_max),
-                }
+            let (mut local, mut heap) = ([StackEntry::uninit(); wide::STACK_SIZE], Vec::new());
+            let stack = Self::stack(bvh, &mut local, &mut heap);
+            wide::closest(kernel, bvh, &r, t_max, stack, |first, count, t_max| {
+                wide::closest_in_leaf(tris, &r.tri, first, count, t_max, &mut found)
             });
             if let Some((slot, t, b1, b2)) = found {
                 let (mesh, tri) = self.tri_ref[slot as usize];
@@ -292,13 +278,10 @@ impl Accel {
         if let Some(bvh) = &self.bvh {
             let r = TraversalRay::new(ray.o, ray.d);
             let tris = &self.tris;
-            let (mut local, mut heap) = ([(0, 0); cwbvh::STACK_SIZE], Vec::new());
-            let stack = self.stack(&mut local, &mut heap);
-            return cwbvh::traverse(kernel, bvh, &r, ray.t_max, stack, |slot, t_max| {
-                match intersect_triangle_watertight(&tris[slot as usize], &r.tri, t_max) {
-                    Some(_) => Visit::Stop,
-                    None => Visit::Continue(t_max),
-                }
+            let (mut local, mut heap) = ([StackEntry::uninit(); wide::STACK_SIZE], Vec::new());
+            let stack = Self::stack(bvh, &mut local, &mut heap);
+            return wide::any(kernel, bvh, &r, ray.t_max, stack, |first, count, t_max| {
+                wide::any_in_leaf(tris, &r.tri, first, count, t_max)
             });
         }
         false
