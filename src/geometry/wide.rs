@@ -588,7 +588,9 @@ pub fn closest<K: NodeTest>(
 }
 
 /// Whether `leaf(first, count, t_max)` returns true for any leaf the ray (0, t_max) enters (the occlusion
-/// query: stops there). `stack` needs [`WideBvh::stack_size`] entries.
+/// query: stops there). The walk is [`closest`]'s, near to far, which meets an occluder sooner than child
+/// order does; a hit sets its `t_max` to −∞, which no box is entered by and every stacked child is dropped
+/// at. `stack` needs [`WideBvh::stack_size`] entries.
 #[inline(always)]
 pub fn any<K: NodeTest>(
     kernel: K,
@@ -598,40 +600,16 @@ pub fn any<K: NodeTest>(
     stack: &mut [StackEntry],
     mut leaf: impl FnMut(u32, u32, f32) -> bool,
 ) -> bool {
-    assert!(stack.len() >= bvh.stack_size);
-    let mut t_enter = [0.0; WIDTH];
-    let mut sp = 0usize;
-    let mut cur: ChildRef = 0;
-    loop {
-        if cur & LEAF == 0 {
-            let node = &bvh.nodes[cur as usize];
-            let mut mask = kernel.intersect(node, r, t_max, &mut t_enter);
-            if mask != 0 {
-                let i = mask.trailing_zeros() as usize;
-                mask &= mask - 1;
-                while mask != 0 {
-                    let j = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    // SAFETY: `sp` stays below `bvh.stack_size` (as in `closest`), at most `stack.len()`.
-                    unsafe { stack.get_unchecked_mut(sp).write((node.children[j], 0.0)) };
-                    sp += 1;
-                }
-                cur = node.children[i];
-                continue;
-            }
+    let mut hit = false;
+    closest(kernel, bvh, r, t_max, stack, |first, count, t_max| {
+        if leaf(first, count, t_max) {
+            hit = true;
+            f32::NEG_INFINITY
         } else {
-            let (first, count) = leaf_range(cur);
-            if leaf(first, count, t_max) {
-                return true;
-            }
+            t_max
         }
-        if sp == 0 {
-            return false;
-        }
-        sp -= 1;
-        // SAFETY: every entry below the old `sp` was written.
-        cur = unsafe { stack.get_unchecked(sp).assume_init().0 };
-    }
+    });
+    hit
 }
 
 /// The triangle test of a leaf for closest hits: the triangles `first..first + count` of `tris` against
