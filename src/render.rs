@@ -87,7 +87,34 @@ impl RenderOutput {
     }
 }
 
-const ROWS_PER_TASK: u32 = 2;
+/// Rows of the image in one task of a pass: small, so that the threads end a pass within a fraction of a
+/// millisecond of each other (one 256-pixel row at 1 spp is about 0.4 ms of path tracing), and yet far longer
+/// than taking a task costs.
+const ROWS_PER_TASK: u32 = 1;
+
+/// Pixels per parallel job when gathering splats and adding a pass to the film.
+const PIXELS_PER_JOB: usize = 4096;
+
+/// A thread's state on cache lines of its own: one thread's counters (written at every ray) never share a
+/// line with another thread's state.
+#[repr(align(128))]
+struct Padded<T>(T);
+
+/// Adds one thread's splat buffer into the pass's (in f64) and clears it; `first` overwrites the pass's
+/// buffer instead (the first thread of the gather: 0 + x = x, and a buffer of non-negative sums holds no -0).
+fn gather_splats(pass: &mut [DVec3], thread: &mut [Rgb], first: bool) {
+    pass.par_iter_mut()
+        .zip(thread.par_iter_mut())
+        .with_min_len(PIXELS_PER_JOB)
+        .for_each(|(a, b)| {
+            if first {
+                *a = b.as_dvec3();
+            } else {
+                *a += b.as_dvec3();
+            }
+            *b = Rgb::ZERO;
+        });
+}
 
 /// What the render loop reports after each pass.
 pub struct PassInfo {
@@ -213,7 +240,7 @@ pub fn render_into(
     scene: &Scene,
     settings: &RenderSettings,
     film: &mut Film,
-    mut on_pass: impl FnMut(&PassInfo, &Film) -> bool,
+    mut on_pass: impl FnMut(&PassInfo, &Film) -> bool + Send,
 ) -> Result<(RenderStats, Option<AuxImages>)> {
     let threads = resolve_threads(settings.threads);
     check_memory(scene, &settings.integrator, threads)?;
@@ -230,8 +257,8 @@ pub fn render_into(
         ));
     }
     let npix = w as u64 * h as u64;
-    let states: Vec<Mutex<ThreadState>> = (0..threads)
-        .map(|_| Mutex::new(ThreadState::new(scene, &settings.integrator)))
+    let states: Vec<Padded<Mutex<ThreadState>>> = (0..threads)
+        .map(|_| Padded(Mutex::new(ThreadState::new(scene, &settings.integrator))))
         .collect();
     let start = Instant::now();
     let progress = make_progress(settings, npix);
@@ -247,49 +274,50 @@ pub fn render_into(
         .pass_spp
         .unwrap_or_else(|| default_pass_spp(npix, settings.spp, settings.time_limit.is_some()))
         .max(1);
+    let splats = settings.integrator.kind.splats();
     let mut pass_sum = vec![Rgb::ZERO; npix as usize];
     let mut pass_count = vec![0u32; npix as usize];
-    let mut pass_splat = vec![
-        DVec3::ZERO;
-        if settings.integrator.kind.splats() {
-            npix as usize
-        } else {
-            0
-        }
-    ];
+    let mut pass_splat = vec![DVec3::ZERO; if splats { npix as usize } else { 0 }];
     let mut light_paths_before = 0u64;
     let mut stats = RenderStats {
         threads,
         ..Default::default()
     };
-    while done < settings.spp {
-        if cancelled() {
-            interrupted = true;
-            break;
-        }
-        let pass_start = Instant::now();
-        let pass_spp = pass_target.min(settings.spp - done);
-        let first = settings.sample_start + done as u64;
-        let row_len = w as usize * ROWS_PER_TASK as usize;
-        let cancel_seen = AtomicBool::new(false);
-        pass_sum.iter_mut().for_each(|p| *p = Rgb::ZERO);
-        pass_count.iter_mut().for_each(|c| *c = 0);
-        pool.install(|| {
+    // The whole loop runs on one of the pool's threads, which takes part in every pass: no hand-over to and
+    // from the calling thread at each pass's start and end.
+    pool.install(|| {
+        while done < settings.spp {
+            if cancelled() {
+                interrupted = true;
+                break;
+            }
+            let pass_start = Instant::now();
+            let pass_spp = pass_target.min(settings.spp - done);
+            let first = settings.sample_start + done as u64;
+            let row_len = w as usize * ROWS_PER_TASK as usize;
+            let cancel_seen = AtomicBool::new(false);
+            // One task per ROWS_PER_TASK rows (`with_max_len(1)`: rayon splits down to single tasks, so
+            // a thread that runs out of work takes a task from the other's half until none is left). Every
+            // task writes every pixel of its rows, so the pass buffers need no clearing.
             pass_sum
                 .par_chunks_mut(row_len)
                 .zip(pass_count.par_chunks_mut(row_len))
                 .enumerate()
+                .with_max_len(1)
                 .for_each(|(chunk, (sum, count))| {
                     if cancelled() {
                         cancel_seen.store(true, Ordering::Relaxed);
+                        sum.fill(Rgb::ZERO);
+                        count.fill(0);
                         return;
                     }
                     let ti = rayon::current_thread_index().unwrap_or(0) % states.len();
-                    let mut ts = states[ti].lock().expect("render thread state");
+                    let mut ts = states[ti].0.lock().expect("render thread state");
                     let y0 = chunk as u32 * ROWS_PER_TASK;
                     for (i, (s, c)) in sum.iter_mut().zip(count.iter_mut()).enumerate() {
                         let px = (i as u32) % w;
                         let py = y0 + (i as u32) / w;
+                        let mut acc = Rgb::ZERO;
                         for k in 0..pass_spp {
                             let sample_index = first + k as u64;
                             ts.current = (px, py, sample_index);
@@ -303,56 +331,56 @@ pub fn render_into(
                                 &mut ts,
                             );
                             if let Some(v) = ts.admit(Estimator::Sample, v) {
-                                *s += v;
+                                acc += v;
                             }
-                            *c += 1;
                         }
+                        *s = acc;
+                        *c = pass_spp;
                     }
                     if let (Some(p), None) = (&progress, settings.time_limit) {
                         p.inc(sum.len() as u64 * pass_spp as u64);
                     }
                 });
-        });
-        // gather this pass's splats (per-thread f32 buffers, summed in thread order into f64)
-        let mut light_paths = 0u64;
-        pass_splat.iter_mut().for_each(|p| *p = DVec3::ZERO);
-        for st in &states {
-            let mut ts = st.lock().expect("render thread state");
-            light_paths += ts.light_paths;
-            for (a, b) in pass_splat.iter_mut().zip(ts.splat.iter_mut()) {
-                *a += b.as_dvec3();
-                *b = Rgb::ZERO;
+            // gather this pass's splats: the per-thread f32 buffers summed in thread order into f64, each
+            // sweep over the pixels in parallel
+            let mut light_paths = 0u64;
+            for (t, st) in states.iter().enumerate() {
+                let mut ts = st.0.lock().expect("render thread state");
+                light_paths += ts.light_paths;
+                if splats {
+                    gather_splats(&mut pass_splat, &mut ts.splat, t == 0);
+                }
             }
-        }
-        let pass_light_paths = light_paths - light_paths_before;
-        light_paths_before = light_paths;
-        if cancel_seen.load(Ordering::Relaxed) {
-            if settings.keep_partial_pass {
-                film.add_partial(&pass_sum, &pass_count, &pass_splat, pass_light_paths);
-            }
-            interrupted = true;
-            break;
-        }
-        film.add_batch(&pass_sum, pass_spp, &pass_splat, pass_light_paths);
-        done += pass_spp;
-        let elapsed = start.elapsed();
-        let info = PassInfo {
-            next_sample: settings.sample_start + done as u64,
-            done,
-            elapsed,
-        };
-        if !on_pass(&info, film) {
-            break;
-        }
-        if let Some(limit) = settings.time_limit {
-            if let Some(p) = &progress {
-                p.set_position(elapsed.as_millis().min(limit.as_millis()) as u64);
-            }
-            if elapsed + pass_start.elapsed() > limit {
+            let pass_light_paths = light_paths - light_paths_before;
+            light_paths_before = light_paths;
+            if cancel_seen.load(Ordering::Relaxed) {
+                if settings.keep_partial_pass {
+                    film.add_partial(&pass_sum, &pass_count, &pass_splat, pass_light_paths);
+                }
+                interrupted = true;
                 break;
             }
+            film.add_batch(&pass_sum, pass_spp, &pass_splat, pass_light_paths);
+            done += pass_spp;
+            let elapsed = start.elapsed();
+            let info = PassInfo {
+                next_sample: settings.sample_start + done as u64,
+                done,
+                elapsed,
+            };
+            if !on_pass(&info, film) {
+                break;
+            }
+            if let Some(limit) = settings.time_limit {
+                if let Some(p) = &progress {
+                    p.set_position(elapsed.as_millis().min(limit.as_millis()) as u64);
+                }
+                if elapsed + pass_start.elapsed() > limit {
+                    break;
+                }
+            }
         }
-    }
+    });
     if let Some(p) = &progress {
         p.finish_and_clear();
     }
@@ -361,7 +389,7 @@ pub fn render_into(
     stats.samples_per_pixel = done;
     let mut aux: Option<AuxImages> = None;
     for st in states {
-        let ts = st.into_inner().expect("render thread state");
+        let ts = st.0.into_inner().expect("render thread state");
         stats.rays += ts.rays;
         stats.light_paths += ts.light_paths;
         stats.bad_by_estimator.merge(&ts.bad);

@@ -13,6 +13,10 @@ pub mod output;
 
 use crate::math::Rgb;
 use glam::DVec3;
+use rayon::prelude::*;
+
+/// Pixels per parallel job of [`Film::add_batch`].
+const PIXELS_PER_JOB: usize = 4096;
 
 #[derive(Clone, Debug)]
 pub struct Film {
@@ -64,21 +68,31 @@ impl Film {
     }
 
     /// Adds one complete batch: its camera sums (`n` samples in every pixel), its splats and light paths.
+    /// The pixels are added in parallel (on the current rayon pool), each exactly as alone.
     pub fn add_batch(&mut self, sum: &[Rgb], n: u32, splat: &[DVec3], light_paths: u64) {
         let scale = if light_paths > 0 {
             self.pixel_count() as f64 / light_paths as f64
         } else {
             0.0
         };
-        for i in 0..self.pixel_count() {
-            let s = sum[i].as_dvec3();
-            let sp = splat.get(i).copied().unwrap_or(DVec3::ZERO);
-            let est = s / n as f64 + sp * scale;
-            self.sum[i] += s;
-            self.count[i] += n;
-            self.splat[i] += sp;
-            self.batch_sq[i] += est * est * n as f64;
-        }
+        (
+            &mut self.sum,
+            &mut self.count,
+            &mut self.splat,
+            &mut self.batch_sq,
+        )
+            .into_par_iter()
+            .enumerate()
+            .with_min_len(PIXELS_PER_JOB)
+            .for_each(|(i, (acc, count, acc_splat, batch_sq))| {
+                let s = sum[i].as_dvec3();
+                let sp = splat.get(i).copied().unwrap_or(DVec3::ZERO);
+                let est = s / n as f64 + sp * scale;
+                *acc += s;
+                *count += n;
+                *acc_splat += sp;
+                *batch_sq += est * est * n as f64;
+            });
         self.light_paths += light_paths;
         self.batches += 1;
         self.batch_samples += n as u64;
