@@ -1218,6 +1218,23 @@ fn error_bars_match_the_spread_of_independent_bdpt_and_light_renders() {
     variance_matches_spread(&scene, IntegratorKind::Light, 64, 16, 1);
 }
 
+/// `veach compare` of `scene` against `reference` at 2 spp in one step, into the folder `out`.
+fn quick_compare(scene: &Path, reference: &Path, out: &Path) -> Output {
+    run(&[
+        "compare",
+        s(scene),
+        "--reference",
+        s(reference),
+        "--spp",
+        "2",
+        "--steps",
+        "1",
+        "--out",
+        s(out),
+        "-q",
+    ])
+}
+
 /// A copy of the Cornell box in `d` (its walls, blocks and light are OBJ files, which the scene hash covers).
 fn mesh_scene_copy(d: &Path) -> PathBuf {
     std::fs::create_dir(d.join("cornell-box")).unwrap();
@@ -1303,19 +1320,8 @@ fn a_part_hashed_by_its_scene_file_alone_merges_with_newer_parts() {
     let merged = d.join("merged.exr");
     let all = d.join("all.exr");
     run_ok(&["merge", s(&merged), s(&c), "-o", s(&all)]);
-    let o = run_ok(&[
-        "compare",
-        s(&sc),
-        "--reference",
-        s(&all),
-        "--spp",
-        "2",
-        "--steps",
-        "1",
-        "--out",
-        s(&d.join("cmp")),
-        "-q",
-    ]);
+    let o = quick_compare(&sc, &all, &d.join("cmp"));
+    assert!(o.status.success(), "{}", stderr_of(&o));
     assert!(
         stderr_of(&o).contains("meshes and textures"),
         "{}",
@@ -1425,21 +1431,7 @@ fn a_changed_mesh_file_is_another_scene() {
         s(&refp),
         "-q",
     ]);
-    let compare = |reference: &Path| {
-        run(&[
-            "compare",
-            s(&sc),
-            "--reference",
-            s(reference),
-            "--spp",
-            "2",
-            "--steps",
-            "1",
-            "--out",
-            s(&d.join("cmp")),
-            "-q",
-        ])
-    };
+    let compare = |reference: &Path| quick_compare(&sc, reference, &d.join("cmp"));
     let o = compare(&refp);
     assert!(o.status.success(), "{}", stderr_of(&o));
     assert!(!stderr_of(&o).contains("warning"), "{}", stderr_of(&o));
