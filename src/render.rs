@@ -3,9 +3,7 @@
 //! whatever the thread count (each sample's random stream is keyed by seed, pixel and sample index; only
 //! the order of splat sums differs, within float rounding).
 use crate::film::Film;
-use crate::integrators::{
-    sample_pixel_keyed, AuxImages, IntegratorKind, IntegratorSettings, SplatGuide, ThreadState,
-};
+use crate::integrators::{sample_pixel_keyed, AuxImages, IntegratorSettings, ThreadState};
 use crate::math::Rgb;
 use crate::scene::Scene;
 use crate::stats::{BadSampleTable, BadSamples, Estimator};
@@ -285,23 +283,6 @@ pub fn render_into(
         threads,
         ..Default::default()
     };
-    // BDPT's splat roulette: each pass reads the thresholds of the passes before it (those of `film`, which
-    // may hold a resumed checkpoint's), never its own
-    let integ = &settings.integrator;
-    let splat_roulette = integ.kind == IntegratorKind::Bdpt
-        && integ.splat_roulette > 0.0
-        && integ.aux.strategies_up_to.is_none();
-    let set_guide = |film: &Film| {
-        if let Some(g) = SplatGuide::from_film(film, integ.splat_roulette, settings.seed) {
-            let g = Arc::new(g);
-            for st in &states {
-                st.0.lock().expect("render thread state").splat_guide = Some(Arc::clone(&g));
-            }
-        }
-    };
-    if splat_roulette {
-        set_guide(film);
-    }
     // The whole loop runs on one of the pool's threads, which takes part in every pass: no hand-over to and
     // from the calling thread at each pass's start and end.
     pool.install(|| {
@@ -380,9 +361,6 @@ pub fn render_into(
                 break;
             }
             film.add_batch(&pass_sum, pass_spp, &pass_splat, pass_light_paths);
-            if splat_roulette {
-                set_guide(film);
-            }
             done += pass_spp;
             let elapsed = start.elapsed();
             let info = PassInfo {

@@ -134,12 +134,6 @@ pub struct EstimatorArgs {
     /// 0 traces every ray [default: 0.2].
     #[arg(long, value_name = "KAPPA", value_parser = parse_connection_roulette)]
     pub connection_roulette: Option<f32>,
-    /// BDPT only: Russian roulette on splats (t = 1 connections); one whose weighted contribution is below
-    /// KAPPA × the landing pixel's camera-side mean over the completed passes traces its ray with probability
-    /// contribution / threshold (unbiased; see benches/README.md, "BDPT splat roulette, session 7").
-    /// 0 traces every splat's ray [default: 0].
-    #[arg(long, value_name = "KAPPA", value_parser = parse_connection_roulette)]
-    pub splat_roulette: Option<f32>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -183,7 +177,6 @@ impl EstimatorArgs {
             connection_roulette: self
                 .connection_roulette
                 .unwrap_or(crate::integrators::bdpt::CONNECTION_ROULETTE),
-            splat_roulette: self.splat_roulette.unwrap_or(0.0),
         })
     }
 

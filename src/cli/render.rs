@@ -363,9 +363,6 @@ pub fn metadata(
             "veach.connection_roulette".into(),
             i.connection_roulette.to_string(),
         ));
-        if i.splat_roulette > 0.0 {
-            meta.push(("veach.splat_roulette".into(), i.splat_roulette.to_string()));
-        }
     }
     // one attribute per estimator with bad samples, e.g. veach.bad_samples.s2t3 = "count=4 first_pixel=5,6 first_sample=7"
     for r in out.stats.bad_by_estimator.rows() {

@@ -18,12 +18,10 @@ pub mod roulette;
 
 pub use aux::{AuxImages, AuxRequest};
 
-use crate::film::Film;
 use crate::math::Rgb;
 use crate::sampling::{MisHeuristic, Sampler, SamplerKind};
 use crate::scene::Scene;
 use crate::stats::{is_valid_contribution, BadSampleTable, Estimator};
-use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum IntegratorKind {
@@ -78,10 +76,6 @@ pub struct IntegratorSettings {
     /// BDPT only: Russian roulette on the shadow rays of connections from camera vertices t ≥ 2, as a
     /// fraction κ of the sample's estimate so far (see [`bdpt::sample`]); 0 traces every ray.
     pub connection_roulette: f32,
-    /// BDPT only: Russian roulette on splats (t = 1 connections), with the landing pixel's threshold κ_s ·
-    /// (its camera-side mean over the completed passes) from a [`SplatGuide`] (see [`bdpt::sample`]); 0 (the
-    /// default) traces every splat's ray.
-    pub splat_roulette: f32,
     /// The random numbers: independent, or Owen-scrambled Sobol (see [`crate::sampling::sobol`]).
     pub sampler: SamplerKind,
 }
@@ -105,76 +99,8 @@ impl Default for IntegratorSettings {
             inject_nan: None,
             hide_emitters: false,
             connection_roulette: bdpt::CONNECTION_ROULETTE,
-            splat_roulette: 0.0,
             sampler: SamplerKind::Independent,
         }
-    }
-}
-
-/// The stream domain of the splat roulette's uniform numbers (0 is the camera subpath's, 1 the light's): a
-/// stream of its own, so that splat roulette changes no other random number of the sample.
-pub const SPLAT_ROULETTE_DOMAIN: u64 = 2;
-
-/// The thresholds of BDPT's splat roulette (see [`bdpt::sample`]), one per landing pixel, read-only during
-/// a pass: τ_j = κ_s · the least, over pixel j and its 8 neighbours, of the max channel of the camera-side
-/// mean over the passes completed before it (the film's `sum / count`; splats left out). The minimum keeps
-/// an early firefly from setting a high threshold (with the mean alone, κ_s = 1 added 19 % relMSE on
-/// cornell-caustic instead of 7 %: benches/README.md, "BDPT splat roulette, session 7"). Nothing of the
-/// current pass enters, so the probability of tracing a splat is fixed before its uniform number is drawn
-/// and the estimate stays unbiased; and the camera-side sums are bit-identical whatever the thread count
-/// (each pixel's samples are summed by one task in sample order), so every roulette decision, and the ray
-/// count, is too.
-pub struct SplatGuide {
-    tau: Vec<f32>,
-    width: u32,
-    /// The render's seed, which keys the roulette's stream with the sample's pixel and index.
-    pub seed: u64,
-}
-
-impl SplatGuide {
-    /// The guide of the passes in `film`, or None when it holds none or `kappa` is 0.
-    pub fn from_film(film: &Film, kappa: f32, seed: u64) -> Option<Self> {
-        if kappa <= 0.0 || film.batches == 0 {
-            return None;
-        }
-        let mean: Vec<f32> = film
-            .sum
-            .iter()
-            .zip(&film.count)
-            .map(|(s, &c)| {
-                if c > 0 {
-                    (s.max_element() / c as f64) as f32
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let (w, h) = (film.width as usize, film.height as usize);
-        let tau = (0..w * h)
-            .map(|i| {
-                let (x, y) = (i % w, i / w);
-                let mut m = f32::INFINITY;
-                for yy in y.saturating_sub(1)..(y + 2).min(h) {
-                    for xx in x.saturating_sub(1)..(x + 2).min(w) {
-                        m = m.min(mean[yy * w + xx]);
-                    }
-                }
-                kappa * m
-            })
-            .collect();
-        Some(SplatGuide {
-            tau,
-            width: film.width,
-            seed,
-        })
-    }
-
-    /// τ of the pixel a splat at `raster` lands in (0: no roulette).
-    #[inline]
-    pub fn threshold(&self, raster: glam::Vec2) -> f32 {
-        let x = (raster.x as u32).min(self.width - 1);
-        let i = (raster.y as u32 * self.width + x) as usize;
-        self.tau.get(i).copied().unwrap_or(0.0)
     }
 }
 
@@ -195,11 +121,6 @@ pub struct ThreadState {
     /// one sample: `veach render --pixel X,Y --sample I`).
     pub trace: Option<Vec<String>>,
     inject_nan: Option<InjectedNan>,
-    /// The thresholds of BDPT's splat roulette, set by the render loop after each pass when
-    /// [`IntegratorSettings::splat_roulette`] > 0 (None: every splat is traced).
-    pub splat_guide: Option<Arc<SplatGuide>>,
-    /// The splat roulette's stream of the current sample, with its (pixel, sample index) key.
-    splat_stream: Option<((usize, u64), Sampler)>,
 }
 
 impl ThreadState {
@@ -221,8 +142,6 @@ impl ThreadState {
             current: (0, 0, 0),
             trace: None,
             inject_nan: settings.inject_nan,
-            splat_guide: None,
-            splat_stream: None,
         }
     }
 
@@ -277,34 +196,6 @@ impl ThreadState {
             *p += c;
         }
         true
-    }
-
-    /// The splat-roulette threshold τ of the pixel a splat at `raster` lands in: 0 (trace it) without a
-    /// guide.
-    #[inline(always)]
-    pub fn splat_threshold(&self, raster: glam::Vec2) -> f32 {
-        match &self.splat_guide {
-            Some(g) => g.threshold(raster),
-            None => 0.0,
-        }
-    }
-
-    /// The next uniform number of the splat roulette's stream for the current sample of camera pixel
-    /// `pixel` (sample index `self.current.2`): keyed by seed, pixel and sample index in the stream domain
-    /// [`SPLAT_ROULETTE_DOMAIN`], so independent of every other number of the sample.
-    #[inline(never)]
-    pub fn splat_uniform(&mut self, pixel: usize) -> f32 {
-        let key = (pixel, self.current.2);
-        let seed = self.splat_guide.as_ref().map_or(0, |g| g.seed);
-        match &mut self.splat_stream {
-            Some((k, s)) if *k == key => s.next_1d(),
-            other => {
-                let mut s = Sampler::new(seed, pixel as u64, key.1, SPLAT_ROULETTE_DOMAIN);
-                let x = s.next_1d();
-                *other = Some((key, s));
-                x
-            }
-        }
     }
 
     /// Appends a line to the trace, if tracing (the closure runs only then).

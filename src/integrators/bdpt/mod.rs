@@ -151,16 +151,8 @@ pub const CONNECTION_ROULETTE: f32 = 0.2;
 /// its uniform number (the subpaths, the resampled endpoints, the earlier connections), so each term keeps
 /// its expected value and every strategy still converges to its image; the weights are untouched. The
 /// uniform numbers come from the light subpath's stream, finished by then, so that the camera side draws
-/// the same numbers with and without roulette. Renders recording the per-strategy images (whose unweighted
-/// images would carry τ / w) trace every ray.
-///
-/// **Splats** (t = 1) land in other pixels, so their τ is the landing pixel's, from the
-/// [`SplatGuide`](super::SplatGuide) of the passes completed before this one (κ_s =
-/// [`IntegratorSettings::splat_roulette`] times the pixel's camera-side mean): it is fixed before the
-/// pass starts, so q again depends on nothing this sample draws. Without a guide (κ_s = 0, the first pass,
-/// a sample outside the render loop) every splat is traced. Their uniform numbers come from a stream of
-/// their own ([`SPLAT_ROULETTE_DOMAIN`](super::SPLAT_ROULETTE_DOMAIN)), keyed like the others by seed,
-/// pixel and sample index, so that no other number of the sample changes with κ_s.
+/// the same numbers with and without roulette. Splats (t = 1), which land in other pixels, and renders
+/// recording the per-strategy images (whose unweighted images would carry τ / w) trace every ray.
 pub fn sample(
     scene: &Scene,
     settings: &IntegratorSettings,
@@ -245,10 +237,7 @@ pub fn sample(
             };
             // roulette (see above) needs the weight before the ray; otherwise the ray comes first, so that
             // a blocked connection costs no weight
-            let tau = match conn.raster {
-                None => kappa * l.max_element(),
-                Some(r) => ts.splat_threshold(r),
-            };
+            let tau = if t >= 2 { kappa * l.max_element() } else { 0.0 };
             let roulette = traced && tau > 0.0;
             if traced && !roulette {
                 ts.rays += 1;
@@ -264,7 +253,7 @@ pub fn sample(
             if roulette {
                 let c_max = conn.c.max_element();
                 if c_max < tau {
-                    let x = roulette_uniform(t, pixel, light_sampler, ts);
+                    let x = light_sampler.next_1d();
                     if x >= c_max / tau {
                         continue;
                     }
@@ -286,7 +275,7 @@ pub fn sample(
                 let m = (conn.c * w).max_element();
                 if m < tau {
                     q = m / tau;
-                    if u.unwrap_or_else(|| roulette_uniform(t, pixel, light_sampler, ts)) >= q {
+                    if u.unwrap_or_else(|| light_sampler.next_1d()) >= q {
                         continue;
                     }
                 }
@@ -336,22 +325,6 @@ pub fn sample(
     }
     ts.bdpt = buf;
     l
-}
-
-/// The roulette's uniform number for a connection of camera vertex t: t ≥ 2 from the light subpath's stream,
-/// a splat from the splat roulette's own ([`ThreadState::splat_uniform`]).
-#[inline(always)]
-fn roulette_uniform(
-    t: usize,
-    pixel: usize,
-    light_sampler: &mut Sampler,
-    ts: &mut ThreadState,
-) -> f32 {
-    if t >= 2 {
-        light_sampler.next_1d()
-    } else {
-        ts.splat_uniform(pixel)
-    }
 }
 
 fn trace_subpath(ts: &mut ThreadState, name: &str, path: &[Vertex]) {
