@@ -22,9 +22,7 @@
 //! (with p_L(x_0) := 1 and p_L(x_1) the emission density toward x_1, as the walk uses them), and a
 //! connection adds the two nearest terms on each side explicitly, with its own densities, plus
 //! h(modified ratios) · C_{t−3} and h(modified ratios) · A_{s−3}. A density of 0 in a denominator makes
-//! its ratio 0, as in the walk (the strategies beyond it cannot make the path). Since h is multiplicative,
-//! the factors of those terms that only depend on the stored densities are multiplied out once per vertex
-//! ([`MisPrefixes::compute`]), so that a connection forms h of the densities it measures and adds.
+//! its ratio 0, as in the walk (the strategies beyond it cannot make the path).
 use super::connect::JoinDirections;
 use super::mis::light_endpoint_densities_given;
 use super::vertex::{Vertex, VertexKind};
@@ -107,10 +105,6 @@ pub struct MisPrefixes {
     light: Vec<f64>,
     /// The light subpath's x_0 seen from x_1 (used by every s ≥ 2).
     light_end: LightEnd,
-    /// At t − 1 for t ≥ 2, the coefficients of the camera side's terms (see [`MisPrefixes::compute`]).
-    cam_terms: Vec<[f64; 2]>,
-    /// At s − 1 for s ≥ 2, the coefficients of the light side's terms.
-    light_terms: Vec<[f64; 2]>,
 }
 
 impl MisPrefixes {
@@ -118,29 +112,11 @@ impl MisPrefixes {
         MisPrefixes {
             cam: Vec::with_capacity(n),
             light: Vec::with_capacity(n),
-            cam_terms: Vec::with_capacity(n + 1),
-            light_terms: Vec::with_capacity(n + 1),
             ..Default::default()
         }
     }
 
-    /// Accumulates the partial sums of the subpaths `light` and `cam` (endpoint first), O(length), and
-    /// from them the coefficients with which a connection's own densities enter 1/w_s. Every factor of a
-    /// term that does not depend on the connection is multiplied out here, once per vertex: h is
-    /// multiplicative, so with r the ratios of stored densities and q those the connection measures,
-    /// h(q · r · λ_i/λ_s) = h(q) · h(r · λ_i/λ_s), and a connection only forms h of its q and adds.
-    ///
-    /// - camera vertex t ≥ 2 (b = y_{t−1}, y = y_{t−2}): with ρ_b = 1/p_C(b), ρ_y = 1/p_C(y) (0 where
-    ///   the density vanishes, the walk's rule), `cam_terms[t − 1]` = [[y not delta] h(ρ_b),
-    ///   [y, y_{t−3} not delta] h(ρ_b ρ_y) + h(ρ_b ρ_y) C_{t−3}]: the terms of strategies s + 1 and
-    ///   s + 2 … k, up to their factors h(p_L(b)) and h(p_L(b) p_L(y)) and h(λ_i / λ_s);
-    /// - light vertex s ≥ 2 (a = x_{s−1}, x = x_{s−2}), where λ_s = p_L(z_0) for every strategy:
-    ///   with ρ_a = 1/p_L(a), ρ_x = 1/p_L(x), `light_terms[s − 1]` = [[x not delta] h(ρ_a λ_{s−1}/λ_s),
-    ///   [valid s − 2] h(ρ_a ρ_x λ_{s−2}/λ_s) + h(ρ_a ρ_x) A_{s−3}], up to h(p_C(a)) and
-    ///   h(p_C(a) p_C(x)).
-    ///
-    /// The sums are clamped to the largest finite f64, so that a vanishing factor of the connection
-    /// gives a vanishing term rather than 0 · ∞.
+    /// Accumulates the partial sums of the subpaths `light` and `cam` (endpoint first), O(length).
     pub fn compute(
         &mut self,
         scene: &Scene,
@@ -149,84 +125,33 @@ impl MisPrefixes {
         heuristic: MisHeuristic,
     ) {
         self.heuristic = heuristic;
-        // one copy per heuristic, as for [`weight`]
-        match heuristic {
-            MisHeuristic::Balance => self.compute_with(scene, light, cam, |r| r),
-            MisHeuristic::Power => self.compute_with(scene, light, cam, |r| r * r),
-            MisHeuristic::Uniform => {
-                self.compute_with(scene, light, cam, |r| MisHeuristic::Uniform.ratio_term(r))
-            }
-        }
-    }
-
-    /// [`Self::compute`] with the heuristic's term `h` (its [`MisHeuristic::ratio_term`]).
-    #[inline(always)]
-    fn compute_with(
-        &mut self,
-        scene: &Scene,
-        light: &[Vertex],
-        cam: &[Vertex],
-        h: impl Fn(f64) -> f64,
-    ) {
+        let h = |x: f64| heuristic.ratio_term(x);
         self.cam.clear();
-        self.cam_terms.clear();
         let mut c = 0.0f64;
-        // ρ of the previous camera vertex
-        let mut rho_prev = 0.0f64;
         for (j, y) in cam.iter().enumerate() {
-            let rho = inverse(y.pdf_fwd);
             if j > 0 {
                 let valid = !y.delta && !cam[j - 1].delta;
                 c = h(ratio(y.pdf_rev, y.pdf_fwd)) * (c + valid as u8 as f64);
             }
             self.cam.push(c);
-            // the coefficients of t = j + 1: b = y_j, and y_{j−1} before it
-            let t = j + 1;
-            let mut terms = [0.0; 2];
-            if t >= 2 {
-                let before = &cam[j - 1];
-                if !before.delta {
-                    terms[0] = h(rho);
-                }
-                if t >= 3 {
-                    let both = h(rho * rho_prev);
-                    let mut rest = if !before.delta && !cam[j - 2].delta {
-                        both
-                    } else {
-                        0.0
-                    };
-                    if t >= 4 {
-                        rest += both * self.cam[t - 3];
-                    }
-                    terms[1] = rest.min(f64::MAX);
-                }
-            }
-            self.cam_terms.push(terms);
-            rho_prev = rho;
         }
         self.light.clear();
-        self.light_terms.clear();
         self.light_end = LightEnd::default();
-        let end = if light.len() >= 2 {
-            LightEnd::new(scene, &light[0], &light[1], None)
-        } else {
-            LightEnd::default()
-        };
-        let p_l0 = end.p_l0 as f64;
-        if light.len() < 2 || p_l0.is_nan() || p_l0 <= 0.0 {
-            // no strategy s ≥ 2 (the only users of A) exists, or every one has no density for its path
-            // (`weight` returns 0 before reading A)
-            self.light_end = end;
-            for _ in 0..light.len() {
-                self.light.push(0.0);
-            }
+        if light.len() < 2 {
+            // no strategy s ≥ 2 (the only users of A) exists
+            self.light.resize(light.len(), 0.0);
             return;
         }
+        let end = LightEnd::new(scene, &light[0], &light[1], None);
         self.light_end = end;
+        let p_l0 = end.p_l0 as f64;
+        if p_l0.is_nan() || p_l0 <= 0.0 {
+            // every s ≥ 2 has no density for its path: `weight` returns 0 before reading A
+            self.light.resize(light.len(), 0.0);
+            return;
+        }
         let delta = |m: usize| m != 0 && light[m].delta;
         let mut a = 0.0f64;
-        // ρ of the previous light vertex
-        let mut rho_prev = 0.0f64;
         for (j, x) in light.iter().enumerate() {
             let p_light = match j {
                 0 => 1.0,
@@ -241,53 +166,10 @@ impl MisPrefixes {
             } else {
                 !delta(j - 1) && !delta(j)
             };
-            // the coefficients of s = j + 1 ≥ 2, which reads A_{s−3} = A_{j−2}, pushed before A_j
-            let rho = inverse(p_light);
-            let s = j + 1;
-            let mut terms = [0.0; 2];
-            if s >= 2 {
-                if !delta(s - 2) {
-                    terms[0] = h(rho * end.lambda(s - 1, 2) / p_l0);
-                }
-                let both = rho * rho_prev;
-                let two_back = if s == 2 {
-                    !end.unhittable
-                } else {
-                    !delta(s - 3) && !delta(s - 2)
-                };
-                let mut rest = if two_back {
-                    h(both * end.lambda(s - 2, 2) / p_l0)
-                } else {
-                    0.0
-                };
-                if s >= 3 {
-                    rest += h(both) * self.light[s - 3];
-                }
-                terms[1] = rest.min(f64::MAX);
-            }
             a = h(l) * a + if valid { h(l * lambda) } else { 0.0 };
             self.light.push(a);
-            self.light_terms.push(terms);
-            rho_prev = rho;
         }
     }
-}
-
-/// 1 / p, or 0 when the density vanishes (the walk's rule for a ratio over it; also 1/∞ = 0).
-#[inline]
-fn inverse(p: f32) -> f64 {
-    if p > 0.0 {
-        1.0 / p as f64
-    } else {
-        0.0
-    }
-}
-
-/// A density the connection measured, as a finite f64 (∞ and NaN become the largest finite f32), for
-/// the products with the coefficients of [`MisPrefixes::compute`].
-#[inline(always)]
-fn finite(p: f32) -> f64 {
-    p.min(f32::MAX) as f64
 }
 
 /// The MIS weight of strategy (s, t) for the path made of `light[..s]` and `cam[..t]`, with the resampled
@@ -316,34 +198,11 @@ pub fn weight(
         pre.heuristic == heuristic && pre.cam.len() == cam.len() && pre.light.len() == light.len(),
         "MIS partial sums not computed for these subpaths"
     );
-    // one copy per heuristic, in which h is r, r² or [r > 0] without a branch on the heuristic per term
-    match heuristic {
-        MisHeuristic::Balance => weight_with(scene, light, cam, pre, s, t, sampled, dirs, |r| r),
-        MisHeuristic::Power => weight_with(scene, light, cam, pre, s, t, sampled, dirs, |r| r * r),
-        MisHeuristic::Uniform => weight_with(scene, light, cam, pre, s, t, sampled, dirs, |r| {
-            MisHeuristic::Uniform.ratio_term(r)
-        }),
-    }
-}
-
-/// [`weight`] with the heuristic's term `h` (its [`MisHeuristic::ratio_term`]).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn weight_with(
-    scene: &Scene,
-    light: &[Vertex],
-    cam: &[Vertex],
-    pre: &MisPrefixes,
-    s: usize,
-    t: usize,
-    sampled: Option<&Vertex>,
-    dirs: Option<&JoinDirections>,
-    h: impl Fn(f64) -> f64,
-) -> f32 {
     let k = s + t - 1;
     if k == 0 {
         return 1.0;
     }
+    let h = |x: f64| heuristic.ratio_term(x);
     // the joined vertices: a = z_{s−1} (light side), b = z_s (camera side)
     // (s = 1 may have no light subpath at all: next-event estimation does not need one)
     let b = match sampled {
@@ -428,25 +287,13 @@ fn weight_with(
             (_, Some(a), Some(pdf)) => across(a, pdf, b, join),
             _ => b.pdf_rev,
         };
-        let [first, rest] = pre.cam_terms[t - 1];
-        // h(λ_i / λ_s) of strategies s + 1 and s + 2 … k: 1 for s ≥ 2 (every λ is p_L(z_0) there);
-        // (1, 1) is ruled out for lights the lens cannot see
-        let (g1, g2) = if s >= 2 {
-            (1.0, 1.0)
-        } else {
-            let lens_rule = s == 0 && k == 1 && end.lens_invisible;
-            let g2 = h(end.p_l0 as f64 / own);
-            let g1 = if lens_rule {
-                0.0
-            } else if s == 0 {
-                h(end.lambda(1, k))
-            } else {
-                g2
-            };
-            (g1, g2)
-        };
-        let q_b = h(finite(pl_b));
-        sum += q_b * (g1 * first);
+        let r1 = ratio(pl_b, b.pdf_fwd);
+        // strategy s + 1: z_s's delta flag is cleared by the connection; (1, 1) is ruled out for lights
+        // the lens cannot see
+        let lens_rule = s == 0 && k == 1 && end.lens_invisible;
+        if !lens_rule && !cam[t - 2].delta {
+            sum += h(r1 * end.lambda(s + 1, k) / own);
+        }
         if t >= 3 {
             // p_L(z_{s+1}): generated from z_s, reached from z_{s−1} (from the light itself for s = 0)
             let y = &cam[t - 2];
@@ -455,7 +302,14 @@ fn weight_with(
                 (_, Some(pdf)) => b.convert_density_to_prev(pdf, y),
                 _ => y.pdf_rev,
             };
-            sum += h(finite(pl_b) * finite(pl_y)) * (g2 * rest).min(f64::MAX);
+            let r12 = r1 * ratio(pl_y, y.pdf_fwd);
+            if !y.delta && !cam[t - 3].delta {
+                sum += h(r12 * end.lambda(s + 2, k) / own);
+            }
+            if t >= 4 {
+                // strategies s + 3 … k: every λ is p_L(z_0)
+                sum += h(r12 * end.p_l0 as f64 / own) * pre.cam[t - 3];
+            }
         }
     }
 
@@ -463,17 +317,37 @@ fn weight_with(
     if let Some(a) = a {
         // p_C(z_{s−1}): generated from z_s (nothing generates it from a light)
         let pc_a = b_fwd.map_or(0.0, |pdf| across(b, pdf, a, join.map(|(w, d2)| (-w, d2))));
+        let p_light = |m: usize| match m {
+            0 => 1.0,
+            1 => end.p_l1,
+            _ => light[m].pdf_fwd,
+        };
+        let delta = |m: usize| m != 0 && light[m].delta;
+        let l1 = ratio(pc_a, p_light(s - 1));
         if s == 1 {
             if !end.unhittable {
-                // p_L(z_0) := 1 in the ratio: z_0's own density enters through λ_0 = 1
-                sum += h(ratio(pc_a, 1.0) * end.lambda(0, k) / own);
+                sum += h(l1 * end.lambda(0, k) / own);
             }
         } else {
             // p_C(z_{s−2}): generated from z_{s−1}, reached from z_s
             let x = &light[s - 2];
             let pc_x = a_rev.map_or(x.pdf_rev, |pdf| a.convert_density_to_prev(pdf, x));
-            let [first, rest] = pre.light_terms[s - 1];
-            sum += h(finite(pc_a)) * first + h(finite(pc_a) * finite(pc_x)) * rest;
+            if !delta(s - 2) {
+                sum += h(l1 * end.lambda(s - 1, k) / own);
+            }
+            let l12 = l1 * ratio(pc_x, p_light(s - 2));
+            let valid = if s == 2 {
+                !end.unhittable
+            } else {
+                !delta(s - 3) && !delta(s - 2)
+            };
+            if valid {
+                sum += h(l12 * end.lambda(s - 2, k) / own);
+            }
+            if s >= 3 {
+                // A carries λ_i / p_L(z_0) = λ_i / own already
+                sum += h(l12) * pre.light[s - 3];
+            }
         }
     }
     (1.0 / sum) as f32
