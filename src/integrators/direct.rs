@@ -3,7 +3,7 @@
 use crate::light::LiSample;
 use crate::sampling::Sampler;
 use crate::scene::Scene;
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 /// A sampled light point with the light's index and selection probability.
 #[derive(Clone, Copy, Debug)]
@@ -26,12 +26,6 @@ impl DirectSample {
 pub fn sample_light(scene: &Scene, p: Vec3, sampler: &mut Sampler) -> Option<DirectSample> {
     let u = sampler.next_1d();
     let u2 = sampler.next_2d();
-    sample_light_with(scene, p, u, u2)
-}
-
-/// [`sample_light`] with its randoms drawn by the caller: `u` picks the light, `u2` the point on it.
-#[inline]
-pub fn sample_light_with(scene: &Scene, p: Vec3, u: f32, u2: Vec2) -> Option<DirectSample> {
     let (li, pmf) = scene.light_sampler.pick(u)?;
     let ls = scene.lights[li].sample_li(p, u2)?;
     if ls.pdf <= 0.0 || ls.li == Vec3::ZERO {

@@ -114,17 +114,9 @@ pub fn li(
             break;
         }
         let bsdf = scene.bsdf(si, wo);
-        // The randoms are drawn in the stream's order (light choice and point, lobe and direction, then the
-        // roulette's), but the next direction is sampled before next-event estimation, which does not
-        // depend on it: the BSDF sample's dependency chain (a division, a polynomial, a square root) then
-        // runs beside the light sample and its shadow ray instead of after them, ahead of the next ray.
-        let u_light = (!bsdf.is_delta()).then(|| (sampler.next_1d(), sampler.next_2d()));
-        let u_lobe = sampler.next_1d();
-        let u_dir = sampler.next_2d();
-        let bs = bsdf.sample_forward(wo, u_lobe, u_dir, TransportMode::Radiance);
         // next-event estimation: a path of segments + 1 segments
-        if let Some((u, u2)) = u_light {
-            if let Some(ds) = direct::sample_light_with(scene, si.p, u, u2) {
+        if !bsdf.is_delta() {
+            if let Some(ds) = direct::sample_light(scene, si.p, sampler) {
                 // f, and the BSDF density once the light point is known to be visible, share one change of
                 // frame; a pair that would leak light has f = 0
                 let pair = bsdf.pair(wo, ds.ls.wi);
@@ -158,7 +150,9 @@ pub fn li(
                 }
             }
         }
-        let Some(bs) = bs else {
+        let u_lobe = sampler.next_1d();
+        let Some(bs) = bsdf.sample_forward(wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
+        else {
             break;
         };
         beta *= bs.weight;

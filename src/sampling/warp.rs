@@ -1,7 +1,6 @@
 //! Warps from the unit square to common domains, each next to its density (Pharr et al., PBR 4th ed., A.5).
 use glam::{Vec2, Vec3};
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_4, PI};
-use std::hint::select_unpredictable;
 
 /// (cos x, sin x) for |x| ≤ π/4: the single-precision kernels of Cephes (Moshier 1989, `sinf.c` /
 /// `cosf.c`: minimax polynomials in x², within an ulp or two over that range), inline instead of a call to
@@ -22,19 +21,14 @@ pub fn square_to_disk_concentric(u: Vec2) -> Vec2 {
         return Vec2::ZERO;
     }
     // θ = π/4 · o.y/o.x in the wedges around ±x, π/2 − π/4 · o.x/o.y in those around ±y, whose cosine
-    // and sine are the sine and cosine of π/4 · o.x/o.y: either way an angle in [−π/4, π/4]. The wedge is
-    // a coin flip per sample, so it selects operands without a branch (which would mispredict half the
-    // time). (r, q) = (o.x, o.y) around ±x (|o.x| > |o.y|), else (o.y, o.x), by weights w and 1 − w (w is
-    // 1 or 0 from the sign of |o.y| − |o.x|, +0 at a tie): exact, since one product of each sum is a zero
-    // and neither coordinate is −0 (2u − 1 never is) or infinite. (A select of the coordinates, or of w,
-    // compiles to a branch.)
-    let x_wedge = o.x.abs() > o.y.abs();
-    let w = 0.5 - 0.5 * 1.0f32.copysign(o.y.abs() - o.x.abs());
-    let r = o.x * w + o.y * (1.0 - w);
-    let q = o.y * w + o.x * (1.0 - w);
-    let (c, s) = cos_sin_quarter(FRAC_PI_4 * (q / r));
-    let (a, b) = select_unpredictable(x_wedge, (c, s), (s, c));
-    Vec2::new(r * a, r * b)
+    // and sine are the sine and cosine of π/4 · o.x/o.y: either way an angle in [−π/4, π/4]
+    if o.x.abs() > o.y.abs() {
+        let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.y / o.x));
+        Vec2::new(o.x * c, o.x * s)
+    } else {
+        let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.x / o.y));
+        Vec2::new(o.y * s, o.y * c)
+    }
 }
 
 #[inline]
@@ -145,39 +139,6 @@ mod tests {
                 (s as f64 - s64).abs() <= 2.0 * ulp(s64),
                 "sin {x}: {s} vs {s64}"
             );
-        }
-    }
-
-    #[test]
-    fn branch_free_concentric_map_is_the_branching_one_bit_for_bit() {
-        // the map as written with a branch per wedge, on a 2049² grid of the sampler's 24-bit values
-        // (every tie |o.x| = |o.y| of the grid included, and the axes o.x = 0, o.y = 0)
-        fn branching(u: Vec2) -> Vec2 {
-            let o = 2.0 * u - Vec2::ONE;
-            if o.x == 0.0 && o.y == 0.0 {
-                return Vec2::ZERO;
-            }
-            if o.x.abs() > o.y.abs() {
-                let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.y / o.x));
-                Vec2::new(o.x * c, o.x * s)
-            } else {
-                let (c, s) = cos_sin_quarter(FRAC_PI_4 * (o.x / o.y));
-                Vec2::new(o.y * s, o.y * c)
-            }
-        }
-        let n = 2048;
-        let mut rng = crate::sampling::Sampler::new(1, 2, 3, 4);
-        for i in 0..=n {
-            for j in 0..=n {
-                let grid = Vec2::new(i as f32, j as f32) / n as f32;
-                let u = grid.min(Vec2::splat(1.0 - 1.0 / 16_777_216.0));
-                let jitter = rng.next_2d();
-                for u in [u, jitter] {
-                    let (a, b) = (square_to_disk_concentric(u), branching(u));
-                    assert_eq!(a.x.to_bits(), b.x.to_bits(), "{u}: {a} vs {b}");
-                    assert_eq!(a.y.to_bits(), b.y.to_bits(), "{u}: {a} vs {b}");
-                }
-            }
         }
     }
 
