@@ -7,10 +7,16 @@ Prints, per window, the relMSE across seeds of each binary, a's plus the paired 
 of b against a (relMSE x CPU time). Needs numpy and Mitsuba's Python module (to read EXR, as sidebyside.py).
 
     python3 benches/paired_noise.py SCENE SPP SEEDS BIN_A BIN_B [--threads N]
+
+Two option sets of one binary, or of two (session 7, qmc7): `--integrator path`, `--a-args "--sampler
+independent"`, `--b-args "--sampler sobol"`; `--instr-ratio R` (b's instructions per sample over a's, e.g. from
+callgrind) adds an efficiency from it instead of the noisy CPU time. When a and b draw different random numbers
+the "paired" columns mean nothing (the relMSE columns still do).
 """
 import argparse
 import os
 import resource
+import shlex
 import subprocess
 import sys
 
@@ -30,7 +36,13 @@ def main():
     ap.add_argument("b")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--resolution", type=int, default=256)
+    ap.add_argument("--integrator", default="bdpt")
+    ap.add_argument("--a-args", default="", help="extra options of a's renders")
+    ap.add_argument("--b-args", default="", help="extra options of b's renders")
+    ap.add_argument("--instr-ratio", type=float, default=None, help="b's cost per sample over a's")
+    ap.add_argument("--keep", default=None, help="save the images to this .npz")
     args = ap.parse_args()
+    extra = {"a": shlex.split(args.a_args), "b": shlex.split(args.b_args)}
     import mitsuba as mi
 
     mi.set_variant("scalar_rgb")
@@ -50,9 +62,9 @@ def main():
             out = f"/tmp/paired-{os.getpid()}-{k}.exr"
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             subprocess.run(
-                [binary, "render", os.path.join(REPO, "scenes", args.scene + ".json"), "--integrator", "bdpt",
+                [binary, "render", os.path.join(REPO, "scenes", args.scene + ".json"), "--integrator", args.integrator,
                  "--resolution", f"{res}x{res}", "--spp", str(args.spp), "--seed", str(100 + s),
-                 "--threads", str(args.threads), "-q", "-o", out],
+                 "--threads", str(args.threads), "-q", "-o", out] + extra[k],
                 check=True, capture_output=True)
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu[k] += (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
@@ -72,11 +84,19 @@ def main():
     a, b = np.array(imgs["a"]), np.array(imgs["b"])
     va, vb, added = a.var(axis=0, ddof=1), b.var(axis=0, ddof=1), ((b - a) ** 2).mean(axis=0)
     ta, tb = (cpu[k] / args.seeds / args.spp for k in ("a", "b"))
-    print(f"{args.scene} {res}x{res}, {args.spp} spp x {args.seeds} seeds, CPU s per spp a {ta:.4f} b {tb:.4f}")
+    if args.keep:
+        np.savez_compressed(args.keep, a=a.astype(np.float32), b=b.astype(np.float32))
+    print(f"{args.scene} {res}x{res} {args.integrator}, {args.spp} spp x {args.seeds} seeds, a {args.a_args!r} "
+          f"b {args.b_args!r}, CPU s per spp a {ta:.4f} b {tb:.4f}")
     for n, w in wins.items():
-        r0, ad = rel(va, w), rel(added, w)
-        print(f"  {n}: relMSE a {r0:.4g} b {rel(vb, w):.4g}, paired a + added {r0 + ad:.4g} "
-              f"(+{ad / r0 * 100:.1f} %), efficiency b / a {r0 * ta / ((r0 + ad) * tb):.3f}")
+        r0, r1, ad = rel(va, w), rel(vb, w), rel(added, w)
+        # the relMSE estimate's own spread: per seed, the squared error against the pooled mean
+        line = (f"  {n}: relMSE a {r0:.4g} b {r1:.4g} (b / a {r1 / r0:.3f}), paired a + added {r0 + ad:.4g} "
+                f"(+{ad / r0 * 100:.1f} %), efficiency b / a CPU {r0 * ta / ((r0 + ad) * tb):.3f} "
+                f"unpaired {r0 * ta / (r1 * tb):.3f}")
+        if args.instr_ratio:
+            line += f", by instructions {r0 / (r1 * args.instr_ratio):.3f}"
+        print(line)
 
 
 if __name__ == "__main__":

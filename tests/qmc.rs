@@ -7,15 +7,20 @@
 //! (c) unbiasedness of whole renders: the furnace converges to its analytic value and a gallery scene agrees
 //!     with the independent sampler, block statistics over independent seeds;
 //! (d) it pays: direct lighting at 64 spp has well below the independent sampler's variance across seeds;
-//! (e) determinism across thread counts, and sample ranges that continue one sequence.
+//! (e) determinism across thread counts, and sample ranges that continue one sequence;
+//! (f) BDPT's fixed slots (session 7): next-event estimation from the camera vertex t = 2 draws from
+//!     fixed slots ([`Sampler::use_slots`]) whatever came before it, so its draws are stratified and its
+//!     variance drops; every strategy still converges, and to the independent sampler's image.
 mod common;
 
+use common::blocks::{block_stats, grid_cell, region_mean};
 use common::chi2::{chi2_survival, significance};
 use common::run_veach as veach;
 use common::{block_images, pixel_stats, region_stats, settings};
+use veach::integrators::aux::strategy_index;
 use veach::integrators::IntegratorKind;
 use veach::render::{render, render_into, RenderSettings};
-use veach::sampling::rng::SOBOL_SLOTS;
+use veach::sampling::rng::{bdpt_next_event_slot, BDPT_NEXT_EVENT_VERTICES, SOBOL_SLOTS};
 use veach::sampling::{sobol, Sampler, SamplerKind};
 use veach::scene::Scene;
 
@@ -489,6 +494,288 @@ fn replay_lines_carry_the_sampler() {
             trace(&text),
             trace(&other_text),
             "{sampler}: the same sample under {other}"
+        );
+    }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// (f) fixed slots for BDPT's next-event estimation
+
+/// A different number of draws (0..9, 1D and 2D mixed) before the fixed slots in each sample, as BDPT's
+/// camera subpaths of random length draw before their connections.
+fn draw_a_varying_prefix(s: &mut Sampler, index: u64) {
+    let n = sobol::lk_hash(index as u32, 0x51ed_270b) % 10;
+    for d in 0..n {
+        if d % 2 == 0 {
+            s.next_2d();
+        } else {
+            s.next_1d();
+        }
+    }
+}
+
+#[test]
+fn fixed_slots_are_stratified_whatever_was_drawn_before() {
+    let slot = bdpt_next_event_slot(2).expect("t = 2 is stratified");
+    for (seed, pixel) in [(0u64, 0u64), (7, 12_345)] {
+        for m in 0..=10u32 {
+            let (mut ones, mut twos, mut plain) = (vec![false; 1 << m], Vec::new(), Vec::new());
+            for i in 0..1u64 << m {
+                let mut s = sobol(seed, pixel, i, 0);
+                draw_a_varying_prefix(&mut s, i);
+                let mut u = sobol(seed, pixel, i, 0);
+                draw_a_varying_prefix(&mut u, i);
+                plain.push({
+                    let p = u.next_2d();
+                    (p.x, p.y)
+                });
+                s.use_slots(slot, 2);
+                let x = s.next_1d();
+                let p = s.next_2d();
+                let c = (x as f64 * (1u64 << m) as f64) as usize;
+                assert!(
+                    !ones[c],
+                    "1D slot {slot}, 2^{m} samples: two in interval {c}"
+                );
+                ones[c] = true;
+                twos.push((p.x, p.y));
+                // the same slot's point as with nothing drawn before
+                let mut fresh = sobol(seed, pixel, i, 0);
+                fresh.use_slots(slot, 2);
+                assert_eq!((fresh.next_1d(), fresh.next_2d()), (x, p));
+            }
+            if let Err(e) = is_02_net(&twos, m) {
+                panic!(
+                    "seed {seed} pixel {pixel} 2D slot {}, 2^{m} samples: {e}",
+                    slot + 1
+                );
+            }
+            // the control: the draw after the varying prefix, without fixed slots, is no net
+            if m == 8 {
+                assert!(is_02_net(&plain, m).is_err());
+            }
+        }
+    }
+}
+
+#[test]
+fn fixed_slots_are_disjoint_and_a_no_op_for_the_independent_sampler() {
+    // BDPT's next-event slots follow the sequential ones and do not overlap
+    let slots: Vec<u32> = (0..10).filter_map(bdpt_next_event_slot).collect();
+    assert_eq!(slots.len(), BDPT_NEXT_EVENT_VERTICES);
+    for (i, &a) in slots.iter().enumerate() {
+        assert!(a >= SOBOL_SLOTS);
+        if let Some(&b) = slots.get(i + 1) {
+            assert!(b >= a + 2, "runs of two slots overlap: {a}, {b}");
+        }
+    }
+    assert_eq!(bdpt_next_event_slot(0), None);
+    assert_eq!(bdpt_next_event_slot(1), None);
+    // independent: the stream is the same with and without the call (images bit-identical to before)
+    let (mut a, mut b) = (Sampler::new(3, 4, 5, 0), Sampler::new(3, 4, 5, 0));
+    for k in 0..20 {
+        if k % 5 == 2 {
+            b.use_slots(SOBOL_SLOTS + k, 2);
+        }
+        assert_eq!(a.next_1d(), b.next_1d());
+        assert_eq!(a.next_2d(), b.next_2d());
+    }
+    // sobol: after the run, draws come from the independent stream again (not from the following slots)
+    let mut s = sobol(3, 4, 5, 0);
+    s.use_slots(SOBOL_SLOTS, 1);
+    s.next_1d();
+    let after: Vec<f32> = (0..4).map(|_| s.next_1d()).collect();
+    let mut t = sobol(3, 4, 5, 0);
+    t.use_slots(SOBOL_SLOTS + 1, 4);
+    let slots_after: Vec<f32> = (0..4).map(|_| t.next_1d()).collect();
+    assert_ne!(after, slots_after);
+}
+
+/// Per strategy (s, t) of `which`, the variance across `seeds` seeds of each pixel's unweighted BDPT
+/// strategy image C*_{s,t}, summed over the pixels.
+fn strategy_variance(
+    scene: &Scene,
+    s: &RenderSettings,
+    seeds: usize,
+    which: &[(u32, u32)],
+) -> Vec<f64> {
+    let mut s = s.clone();
+    s.integrator.aux.strategies_up_to = which.iter().map(|&(s, t)| s + t - 1).max();
+    let per_seed: Vec<Vec<Vec<f64>>> = (0..seeds)
+        .map(|b| {
+            let mut r = s.clone();
+            r.seed = s.seed.wrapping_add(b as u64 * 7919);
+            let out = render(scene, &r).expect("render");
+            let aux = out.aux.as_ref().expect("aux images");
+            let scale = out.aux_scale() as f64;
+            which
+                .iter()
+                .map(|&(s, t)| {
+                    aux.unweighted[strategy_index(s, t)]
+                        .iter()
+                        .map(|p| (p.x + p.y + p.z) as f64 / 3.0 * scale)
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    (0..which.len())
+        .map(|k| {
+            let images: Vec<Vec<f64>> = per_seed.iter().map(|v| v[k].clone()).collect();
+            pixel_stats(&images)
+                .iter()
+                .map(|p| p.stderr * p.stderr * p.n as f64)
+                .sum()
+        })
+        .collect()
+}
+
+#[test]
+fn sobol_reduces_the_variance_of_bdpt_next_event_estimation() {
+    // the open box of the direct-lighting test, 3 segments: next-event estimation from the first camera
+    // vertex, (1, 2), unweighted. Its light choice and point come from fixed slots; before session 7 they
+    // came after the camera subpath and the lens points of t = 1, from the independent stream
+    let scene = common::scenes::open_box(16, 0.3, 4.0)
+        .build()
+        .expect("scene");
+    let base = settings(IntegratorKind::Bdpt, 64, 3, 3);
+    let which = [(1, 2)];
+    let ind = strategy_variance(
+        &scene,
+        &with_sampler(base.clone(), SamplerKind::Independent),
+        16,
+        &which,
+    );
+    let sob = strategy_variance(&scene, &with_sampler(base, SamplerKind::Sobol), 16, &which);
+    let ratios: Vec<f64> = sob.iter().zip(&ind).map(|(o, i)| o / i).collect();
+    for (&(s, t), ratio) in which.iter().zip(&ratios) {
+        eprintln!("bdpt ({s},{t}) unweighted, 64 spp: variance sobol / independent = {ratio:.4}");
+    }
+    for ((&(s, t), ratio), bound) in which.iter().zip(&ratios).zip(MAX_NEXT_EVENT_VARIANCE_RATIO) {
+        assert!(
+            *ratio < bound,
+            "({s},{t}): sobol's variance is {ratio:.3} of independent's (want < {bound})"
+        );
+    }
+}
+
+/// Bound of [`sobol_reduces_the_variance_of_bdpt_next_event_estimation`] for (1, 2): measured 0.112 with
+/// the fixed slots, 0.42 without them (2026-12-20; benches/README.md, "Sobol strata for BDPT connections").
+const MAX_NEXT_EVENT_VARIANCE_RATIO: [f64; 1] = [0.2];
+
+#[test]
+fn every_bdpt_strategy_agrees_with_the_independent_sampler() {
+    // the small Cornell box, 16 × 16, k ≤ 4 segments, no roulette: the unweighted next-event (s = 1) and
+    // light-tracing (t = 1) strategies and the per-depth images of sobol and independent renders agree within
+    // 4 combined standard errors on the whole image and its quadrants. Not compared alone: the connections
+    // s, t ≥ 2 (infinite variance in a box, see tests/bdpt_strategies.rs) and s = 0 (a small light hit by
+    // BSDF sampling: too noisy here); their weighted sums are in the per-depth images, and each is checked
+    // exactly in the furnace below
+    const K: u32 = 4;
+    let scene = common::scenes::small_cornell(16, false, false);
+    let strategies: Vec<(u32, u32)> = (1..=K)
+        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
+        .filter(|&(s, t)| s == 1 || t == 1)
+        .collect();
+    let mut base = settings(IntegratorKind::Bdpt, 64, K, 11);
+    base.integrator.aux = veach::integrators::AuxRequest {
+        strategies_up_to: Some(K),
+        per_depth: true,
+    };
+    let stats = |out: &veach::render::RenderOutput| -> Vec<f64> {
+        let aux = out.aux.as_ref().expect("aux images");
+        let scale = out.aux_scale();
+        let images = strategies
+            .iter()
+            .map(|&(s, t)| &aux.unweighted[strategy_index(s, t)])
+            .chain((1..=K as usize).map(|k| &aux.per_depth[k]));
+        let mut v = Vec::new();
+        for img in images {
+            v.push(region_mean(img, 16, scale, |_, _| true));
+            for q in 0..4 {
+                v.push(region_mean(img, 16, scale, |x, y| {
+                    grid_cell(x, y, 16, 16, 2) == q
+                }));
+            }
+        }
+        v
+    };
+    let a = block_stats(
+        &scene,
+        &with_sampler(base.clone(), SamplerKind::Sobol),
+        48,
+        stats,
+    );
+    let b = block_stats(
+        &scene,
+        &with_sampler(base, SamplerKind::Independent),
+        48,
+        stats,
+    );
+    let names: Vec<String> = strategies
+        .iter()
+        .map(|(s, t)| format!("unweighted ({s},{t})"))
+        .chain((1..=K).map(|k| format!("per-depth k={k}")))
+        .collect();
+    for (i, (ra, rb)) in a.iter().zip(&b).enumerate() {
+        let what = format!("{} region {}", names[i / 5], i % 5);
+        // resolvable: a bias of 5 % of the value (15 % in a quadrant) would fail
+        let sigma = (ra.stderr * ra.stderr + rb.stderr * rb.stderr).sqrt();
+        let resolvable = if i % 5 == 0 { 0.05 } else { 0.15 };
+        assert!(
+            4.0 * sigma <= resolvable * rb.mean.abs(),
+            "{what}: too few samples ({:.3e} ± {:.3e})",
+            rb.mean,
+            sigma
+        );
+        common::assert_agree(ra, rb, 4.0, &what);
+    }
+}
+
+#[test]
+fn every_bdpt_strategy_matches_the_analytic_furnace_with_sobol() {
+    // tests/bdpt_strategies.rs's furnace identity with the Sobol sampler: inside the emitting diffuse sphere
+    // every unweighted strategy of k segments is le · ρ^(k−1)
+    const K: u32 = 4;
+    let (rho, le) = (0.5f64, 1.0f64);
+    let scene = common::scenes::furnace(rho as f32, le as f32, 8);
+    let strategies: Vec<(u32, u32)> = (1..=K)
+        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
+        .collect();
+    let mut s = with_sampler(
+        settings(IntegratorKind::Bdpt, 128, K, 0xF1),
+        SamplerKind::Sobol,
+    );
+    s.integrator.aux = veach::integrators::AuxRequest {
+        strategies_up_to: Some(K),
+        per_depth: true,
+    };
+    let est = block_stats(&scene, &s, 48, |out: &veach::render::RenderOutput| {
+        let aux = out.aux.as_ref().expect("aux images");
+        strategies
+            .iter()
+            .map(|&(s, t)| {
+                region_mean(
+                    &aux.unweighted[strategy_index(s, t)],
+                    8,
+                    out.aux_scale(),
+                    |_, _| true,
+                )
+            })
+            .collect()
+    });
+    for (e, &(s, t)) in est.iter().zip(&strategies) {
+        let k = s + t - 1;
+        let exact = le * rho.powi(k as i32 - 1);
+        let what = format!("sobol furnace, unweighted ({s},{t}) vs le ρ^(k−1) = {exact}");
+        assert!(4.0 * e.stderr <= 0.03 * exact, "{what}: too few samples");
+        let allowed = 4.0 * e.stderr + 1e-4 * exact;
+        assert!(
+            (e.mean - exact).abs() <= allowed,
+            "{what}: {:.6} ± {:.6} is off by {:.3e} (allowed {allowed:.3e})",
+            e.mean,
+            e.stderr,
+            e.mean - exact
         );
     }
 }

@@ -30,22 +30,47 @@ impl SamplerKind {
 /// cornell-caustic and veach-bidir but cost twice the instructions (a slot is ~120); 3 lost the gain.
 pub const SOBOL_SLOTS: u32 = 6;
 
+/// BDPT (src/integrators/bdpt): next-event estimation (the strategy s = 1) from the camera vertices
+/// t = 2 .. 2 + this draws its light choice and light point from fixed Sobol slots of the camera stream
+/// ([`bdpt_next_event_slot`]), so that they are stratified over the pixel's samples whatever the length of
+/// the camera subpath drawn before them. Only the first camera vertex: measured (benches/README.md, "Sobol
+/// strata for BDPT connections, session 7"), fixed slots cut the variance of the unweighted (1, 2) image to
+/// 0.11 of independent's (0.42 without), but left (1, 3)'s at 0.22, whose vertex is already spread by the
+/// stratified bounce before it.
+pub const BDPT_NEXT_EVENT_VERTICES: usize = 1;
+
+/// The first of the two Sobol slots (a 1D light choice, then a 2D light point, as
+/// `direct::sample_light` draws them) of BDPT's next-event estimation from camera vertex `t`, if it is
+/// stratified ([`BDPT_NEXT_EVENT_VERTICES`]): slots [`SOBOL_SLOTS`] + 2 (t − 2) and the one after, past
+/// those the camera subpath draws in order, so that no slot serves two draws of one sample.
+#[inline(always)]
+pub fn bdpt_next_event_slot(t: usize) -> Option<u32> {
+    (2..2 + BDPT_NEXT_EVENT_VERTICES)
+        .contains(&t)
+        .then(|| SOBOL_SLOTS + 2 * (t as u32 - 2))
+}
+
 /// The random-number stream of one sample, keyed by (seed, pixel, sample index, domain), so an image does not
 /// depend on the number of threads or on the order in which work is scheduled.
 ///
 /// Independent: a PCG32 generator whose state is keyed by all four. Sobol: draw number d of the sample (a
 /// "slot") is the point of the sample index in the slot's own scrambled copy of the 2D Sobol sequence, the
 /// scrambles keyed by (seed, pixel, domain, d) (see [`sobol`]), so the samples of one pixel are stratified in
-/// every slot; draws after the first [`SOBOL_SLOTS`] come from the PCG32 stream.
+/// every slot; draws after the first [`SOBOL_SLOTS`] come from the PCG32 stream, except those that
+/// [`Sampler::use_slots`] directs to fixed slots further on.
 pub struct Sampler {
     rng: Pcg32,
     /// Sobol: the hash of (seed, pixel, domain) that seeds the slots' scrambles.
     key: u64,
     /// Sobol: the bit-reversed sample index (the unshuffled dimension-0 point).
     rev_index: u32,
-    /// Sobol: the next slot; draws are scrambled while it is below [`SOBOL_SLOTS`] (the independent
-    /// sampler starts at [`SOBOL_SLOTS`]: never).
+    /// Sobol: the next slot.
     dim: u32,
+    /// Sobol: how many draws of the current run of slots are left ([`SOBOL_SLOTS`] at the start of a
+    /// sample); while none, draws come from `rng`. The independent sampler keeps 0 (never scrambled).
+    left: u32,
+    /// Whether this is a Sobol sampler ([`Sampler::use_slots`] is a no-op otherwise).
+    sobol: bool,
 }
 
 /// 24 random bits of `x` as a float: exactly representable and strictly below 1.
@@ -66,7 +91,9 @@ impl Sampler {
             rng: Pcg32::new(state, stream),
             key: 0,
             rev_index: 0,
-            dim: SOBOL_SLOTS,
+            dim: 0,
+            left: 0,
+            sobol: false,
         }
     }
 
@@ -96,6 +123,23 @@ impl Sampler {
         );
         self.rev_index = (sample_index as u32).reverse_bits();
         self.dim = 0;
+        self.left = SOBOL_SLOTS;
+        self.sobol = true;
+    }
+
+    /// Sobol: the next `count` draws come from slots `first`, `first + 1`, … (one slot per draw, as
+    /// always), later draws from the independent stream; the sequential slots 0..[`SOBOL_SLOTS`] not yet
+    /// drawn are skipped. Fixed slots give a draw that does not always come at the same position in the
+    /// sample (BDPT's connections, drawn after a camera subpath of random length) the same slot in every
+    /// sample of the pixel, so that it is stratified. The caller keeps the runs of one sample disjoint (a
+    /// slot drawn twice in one sample repeats its point). A no-op for the independent sampler, whose stream
+    /// is unchanged.
+    #[inline(always)]
+    pub fn use_slots(&mut self, first: u32, count: u32) {
+        if self.sobol {
+            self.dim = first;
+            self.left = count;
+        }
     }
 
     /// A uniform number in [0, 1).
@@ -104,7 +148,7 @@ impl Sampler {
     /// instructions (a branch more than before the Sobol sampler existed).
     #[inline(always)]
     pub fn next_1d(&mut self) -> f32 {
-        if self.dim < SOBOL_SLOTS {
+        if self.left != 0 {
             return to_unit(self.sobol_1d());
         }
         to_unit(self.rng.next_u32())
@@ -113,7 +157,7 @@ impl Sampler {
     /// A uniform point of [0, 1)².
     #[inline(always)]
     pub fn next_2d(&mut self) -> Vec2 {
-        if self.dim < SOBOL_SLOTS {
+        if self.left != 0 {
             let (x, y) = self.sobol_2d();
             return Vec2::new(to_unit(x), to_unit(y));
         }
@@ -125,6 +169,7 @@ impl Sampler {
     fn sobol_1d(&mut self) -> u32 {
         let x = sobol::slot_1d(self.key, self.rev_index, self.dim);
         self.dim += 1;
+        self.left -= 1;
         x
     }
 
@@ -132,6 +177,7 @@ impl Sampler {
     fn sobol_2d(&mut self) -> (u32, u32) {
         let p = sobol::slot_2d(self.key, self.rev_index, self.dim);
         self.dim += 1;
+        self.left -= 1;
         p
     }
 }

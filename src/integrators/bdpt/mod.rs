@@ -18,7 +18,7 @@ pub mod vertex;
 
 use super::{IntegratorSettings, ThreadState};
 use crate::math::Rgb;
-use crate::sampling::Sampler;
+use crate::sampling::{rng, Sampler};
 use crate::scene::Scene;
 use crate::stats::Estimator;
 use glam::Vec2;
@@ -220,6 +220,12 @@ pub fn sample(
         let k_min: usize = if settings.hide_emitters { 2 } else { 1 };
         let s_min = (k_min + 1).saturating_sub(t);
         let s_max = s_max.min((max_depth as usize + 1).saturating_sub(t));
+        // next-event estimation (s = 1, the only camera-stream draws of these t) from the first camera
+        // vertices draws from fixed Sobol slots, stratified whatever the camera subpath's length (a no-op
+        // for the independent sampler)
+        if let Some(slot) = rng::bdpt_next_event_slot(t) {
+            sampler.use_slots(slot, 2);
+        }
         for s in s_min..=s_max {
             let k = s + t - 1;
             let Some((conn, traced)) = connect::connect_deferred(
