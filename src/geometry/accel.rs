@@ -42,6 +42,10 @@ pub struct Accel {
 const SPHERE_BVH_THRESHOLD: usize = 8;
 
 impl Accel {
+    /// Most triangles (all meshes together) one structure holds; [`Accel::new`] panics beyond it, so scene
+    /// loading checks it first ([`crate::scene::SceneBuilder::build`]).
+    pub const MAX_TRIANGLES: usize = wide::MAX_TRIANGLES;
+
     /// The structure over `meshes` and `spheres`, traversed with the fastest kernel this CPU has
     /// ([`Kernel::best`]).
     pub fn new(meshes: &[Mesh], spheres: &[Sphere]) -> Self {

@@ -55,6 +55,9 @@ const ROBUST_EXIT: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f
 type ChildRef = u32;
 const LEAF: u32 = 1 << 31;
 const LEAF_FIRST_BITS: u32 = 27;
+
+/// Most triangles one wide BVH holds: a leaf's first triangle has [`LEAF_FIRST_BITS`] bits.
+pub const MAX_TRIANGLES: usize = (1 << LEAF_FIRST_BITS) - 1;
 const EMPTY: ChildRef = u32::MAX;
 
 /// One wide node: the boxes of its [`WIDTH`] children in structure-of-arrays layout and their references.
@@ -103,8 +106,8 @@ fn half_area(b: &obvhs::aabb::Aabb) -> f32 {
 pub fn build(tris: &[Triangle]) -> WideBvh {
     assert!(!tris.is_empty());
     assert!(
-        tris.len() < 1 << LEAF_FIRST_BITS,
-        "at most 2^27 triangles in one BVH"
+        tris.len() <= MAX_TRIANGLES,
+        "at most 2^27 - 1 triangles in one BVH"
     );
     let mut params = BvhBuildParams::medium_build();
     params.max_prims_per_leaf = 1;

@@ -187,6 +187,7 @@ impl SceneBuilder {
         for p in self.spot_lights {
             lights.push(Light::Spot(p));
         }
+        check_triangle_count(self.meshes.iter().map(|m| m.indices.len()).sum())?;
         let accel = Accel::new(&self.meshes, &self.spheres);
         let mut bounds = accel.bounds();
         bounds.include(camera.position);
@@ -283,4 +284,30 @@ struct EnvironmentDef {
     map: Option<Arc<Image>>,
     scale: Rgb,
     to_local: glam::Mat3,
+}
+
+/// An error, rather than [`Accel::new`]'s panic, for a scene of more triangles than the BVH holds.
+fn check_triangle_count(triangles: usize) -> Result<(), String> {
+    if triangles > Accel::MAX_TRIANGLES {
+        return Err(format!(
+            "the scene has {triangles} triangles; veach's BVH holds at most {}",
+            Accel::MAX_TRIANGLES
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod triangle_limit_tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_beyond_the_bvh_limit_is_an_error_not_a_panic() {
+        assert!(check_triangle_count(Accel::MAX_TRIANGLES).is_ok());
+        let e = check_triangle_count(Accel::MAX_TRIANGLES + 1).unwrap_err();
+        assert!(
+            e.contains("134217728 triangles") && e.contains("at most 134217727"),
+            "{e}"
+        );
+    }
 }
