@@ -18,7 +18,9 @@
 //! The second test checks every strategy exactly, without heavy tails, in the analytic furnace.
 mod common;
 
-use common::blocks::{block_stats, grid_cell, region_mean};
+use common::blocks::{
+    assert_unweighted_strategies_match_furnace, block_stats, grid_cell, region_mean,
+};
 use common::{assert_agree, scenes, settings, MeanStderr};
 use veach::integrators::aux::strategy_index;
 use veach::integrators::{AuxRequest, IntegratorKind};
@@ -174,46 +176,11 @@ fn every_unweighted_strategy_matches_the_path_tracer_per_length() {
 /// arithmetic along a path is not).
 #[test]
 fn every_unweighted_strategy_matches_the_analytic_furnace_per_length() {
-    let (rho, le) = (0.5f64, 1.0f64);
-    let scene = scenes::furnace(rho as f32, le as f32, 8);
-    let strategies: Vec<(u32, u32)> = (1..=K_MAX)
-        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
-        .collect();
-    let est = block_stats(
-        &scene,
+    assert_unweighted_strategies_match_furnace(
         &render_settings(IntegratorKind::Bdpt, 128, 0xF0),
+        K_MAX,
         64,
-        |out: &RenderOutput| {
-            let aux = out.aux.as_ref().expect("aux images");
-            strategies
-                .iter()
-                .map(|&(s, t)| {
-                    region_mean(
-                        &aux.unweighted[strategy_index(s, t)],
-                        8,
-                        out.aux_scale(),
-                        |_, _| true,
-                    )
-                })
-                .collect()
-        },
+        K_SIGMA,
+        "furnace",
     );
-    for (e, &(s, t)) in est.iter().zip(&strategies) {
-        let k = s + t - 1;
-        let exact = le * rho.powi(k as i32 - 1);
-        let what = format!("furnace, unweighted ({s},{t}) vs le ρ^(k−1) = {exact}");
-        eprintln!("{what}: {:.6} ± {:.6}", e.mean, e.stderr);
-        assert!(
-            K_SIGMA * e.stderr <= 0.03 * exact,
-            "{what}: too few samples"
-        );
-        let allowed = K_SIGMA * e.stderr + 1e-4 * exact;
-        assert!(
-            (e.mean - exact).abs() <= allowed,
-            "{what}: {:.6} ± {:.6} is off by {:.3e} (allowed {allowed:.3e})",
-            e.mean,
-            e.stderr,
-            e.mean - exact
-        );
-    }
 }

@@ -13,7 +13,9 @@
 //!     variance drops; every strategy still converges, and to the independent sampler's image.
 mod common;
 
-use common::blocks::{block_stats, grid_cell, region_mean};
+use common::blocks::{
+    assert_unweighted_strategies_match_furnace, block_stats, grid_cell, region_mean,
+};
 use common::chi2::{chi2_survival, significance};
 use common::run_veach as veach;
 use common::{block_images, pixel_stats, region_stats, settings};
@@ -241,8 +243,12 @@ fn gallery_scene_agrees_with_the_independent_sampler() {
 
 /// Variance across `seeds` seeds of the mean of each pixel, summed over the pixels.
 fn summed_variance(scene: &Scene, s: &RenderSettings, seeds: usize) -> f64 {
-    let images = block_images(scene, s, seeds);
-    pixel_stats(&images)
+    summed_pixel_variance(&block_images(scene, s, seeds))
+}
+
+/// The variance across images (one per seed) of each pixel, summed over the pixels.
+fn summed_pixel_variance(images: &[Vec<f64>]) -> f64 {
+    pixel_stats(images)
         .iter()
         .map(|p| p.stderr * p.stderr * p.n as f64)
         .sum()
@@ -622,10 +628,7 @@ fn strategy_variance(
     (0..which.len())
         .map(|k| {
             let images: Vec<Vec<f64>> = per_seed.iter().map(|v| v[k].clone()).collect();
-            pixel_stats(&images)
-                .iter()
-                .map(|p| p.stderr * p.stderr * p.n as f64)
-                .sum()
+            summed_pixel_variance(&images)
         })
         .collect()
 }
@@ -734,14 +737,8 @@ fn every_bdpt_strategy_agrees_with_the_independent_sampler() {
 
 #[test]
 fn every_bdpt_strategy_matches_the_analytic_furnace_with_sobol() {
-    // tests/bdpt_strategies.rs's furnace identity with the Sobol sampler: inside the emitting diffuse sphere
-    // every unweighted strategy of k segments is le · ρ^(k−1)
+    // tests/bdpt_strategies.rs's furnace identity with the Sobol sampler
     const K: u32 = 4;
-    let (rho, le) = (0.5f64, 1.0f64);
-    let scene = common::scenes::furnace(rho as f32, le as f32, 8);
-    let strategies: Vec<(u32, u32)> = (1..=K)
-        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
-        .collect();
     let mut s = with_sampler(
         settings(IntegratorKind::Bdpt, 128, K, 0xF1),
         SamplerKind::Sobol,
@@ -750,32 +747,5 @@ fn every_bdpt_strategy_matches_the_analytic_furnace_with_sobol() {
         strategies_up_to: Some(K),
         per_depth: true,
     };
-    let est = block_stats(&scene, &s, 48, |out: &veach::render::RenderOutput| {
-        let aux = out.aux.as_ref().expect("aux images");
-        strategies
-            .iter()
-            .map(|&(s, t)| {
-                region_mean(
-                    &aux.unweighted[strategy_index(s, t)],
-                    8,
-                    out.aux_scale(),
-                    |_, _| true,
-                )
-            })
-            .collect()
-    });
-    for (e, &(s, t)) in est.iter().zip(&strategies) {
-        let k = s + t - 1;
-        let exact = le * rho.powi(k as i32 - 1);
-        let what = format!("sobol furnace, unweighted ({s},{t}) vs le ρ^(k−1) = {exact}");
-        assert!(4.0 * e.stderr <= 0.03 * exact, "{what}: too few samples");
-        let allowed = 4.0 * e.stderr + 1e-4 * exact;
-        assert!(
-            (e.mean - exact).abs() <= allowed,
-            "{what}: {:.6} ± {:.6} is off by {:.3e} (allowed {allowed:.3e})",
-            e.mean,
-            e.stderr,
-            e.mean - exact
-        );
-    }
+    assert_unweighted_strategies_match_furnace(&s, K, 48, 4.0, "sobol furnace");
 }

@@ -2,6 +2,7 @@
 //! [`veach::integrators::AuxImages`], reduced to a few numbers per independent render (block) so that each
 //! number's mean and standard error come from independent blocks.
 use glam::Vec3;
+use veach::integrators::aux::strategy_index;
 use veach::render::{render, RenderOutput, RenderSettings};
 use veach::scene::Scene;
 use veach::stats::MeanStderr;
@@ -71,4 +72,61 @@ pub fn shape_mask(scene: &Scene, shape: &str) -> Vec<bool> {
             scene.intersect(&ray).is_some_and(|si| si.shape == id)
         })
         .collect()
+}
+
+/// The white-furnace identity for every unweighted BDPT strategy (tests/bdpt_strategies.rs, and tests/qmc.rs
+/// under the Sobol sampler): inside the emitting diffuse sphere of [`super::scenes::furnace`] (albedo 0.5,
+/// emission 1, 8×8) the geometry term between two of its points is constant, so every connection strategy is
+/// nearly noiseless, and the k-segment term is exactly le · ρ^(k−1). `base` must record the unweighted
+/// strategy images up to `k_max` segments. Each strategy's mean over `blocks` renders must hit it within
+/// `k_sigma` standard errors plus a float allowance of 1e-4 relative (the estimators are noiseless to ~1e-6,
+/// f32 arithmetic along a path is not), after asserting that `k_sigma` standard errors resolve 3 %.
+pub fn assert_unweighted_strategies_match_furnace(
+    base: &RenderSettings,
+    k_max: u32,
+    blocks: usize,
+    k_sigma: f64,
+    label: &str,
+) {
+    assert!(
+        base.integrator.aux.strategies_up_to >= Some(k_max),
+        "{label}: the settings must record the unweighted strategies up to {k_max} segments"
+    );
+    let (rho, le) = (0.5f64, 1.0f64);
+    let scene = super::scenes::furnace(rho as f32, le as f32, 8);
+    let strategies: Vec<(u32, u32)> = (1..=k_max)
+        .flat_map(|k| (0..=k).map(move |s| (s, k + 1 - s)))
+        .collect();
+    let est = block_stats(&scene, base, blocks, |out: &RenderOutput| {
+        let aux = out.aux.as_ref().expect("aux images");
+        strategies
+            .iter()
+            .map(|&(s, t)| {
+                region_mean(
+                    &aux.unweighted[strategy_index(s, t)],
+                    8,
+                    out.aux_scale(),
+                    |_, _| true,
+                )
+            })
+            .collect()
+    });
+    for (e, &(s, t)) in est.iter().zip(&strategies) {
+        let k = s + t - 1;
+        let exact = le * rho.powi(k as i32 - 1);
+        let what = format!("{label}, unweighted ({s},{t}) vs le ρ^(k−1) = {exact}");
+        eprintln!("{what}: {:.6} ± {:.6}", e.mean, e.stderr);
+        assert!(
+            k_sigma * e.stderr <= 0.03 * exact,
+            "{what}: too few samples"
+        );
+        let allowed = k_sigma * e.stderr + 1e-4 * exact;
+        assert!(
+            (e.mean - exact).abs() <= allowed,
+            "{what}: {:.6} ± {:.6} is off by {:.3e} (allowed {allowed:.3e})",
+            e.mean,
+            e.stderr,
+            e.mean - exact
+        );
+    }
 }
