@@ -7,6 +7,7 @@ pub mod camera;
 pub mod cli;
 pub mod film;
 pub mod geometry;
+pub mod guide;
 pub mod integrators;
 pub mod light;
 pub mod material;
