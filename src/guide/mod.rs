@@ -300,18 +300,23 @@ pub struct GuideRecord {
     pub value: f32,
 }
 
-/// Builds the next guide from the records of the passes rendered with the current one.
+/// Learns guides over training iterations: the render loop samples each iteration's passes with
+/// [`Self::guide`], adds their records in a fixed order with [`Self::add`], and ends the iteration with
+/// [`Self::finish_iteration`], which returns the guide for the next iteration (and refines the trees it
+/// collects into; records name spatial leaves of the guide they were sampled with, which the trainer shares).
 pub struct GuideTrainer {
+    /// The guide being sampled this iteration.
     guide: Guide,
     /// Accumulated flux per leaf and quadtree node (same layout as the guide's nodes), in f64.
     energy: Vec<Vec<[f64; 4]>>,
-    /// Records per spatial leaf.
+    /// Records per spatial leaf this iteration.
     count: Vec<u64>,
 }
 
 impl GuideTrainer {
-    /// A trainer for passes sampled with `guide` (records name its leaves).
-    pub fn new(guide: &Guide) -> GuideTrainer {
+    /// A trainer starting from the untrained guide of a scene with these bounds.
+    pub fn new(bounds: Bounds3) -> GuideTrainer {
+        let guide = Guide::new(bounds);
         GuideTrainer {
             energy: guide
                 .dtrees
@@ -319,21 +324,23 @@ impl GuideTrainer {
                 .map(|d| vec![[0.0; 4]; d.nodes.len()])
                 .collect(),
             count: vec![0; guide.dtrees.len()],
-            guide: guide.clone(),
+            guide,
         }
+    }
+
+    /// The guide this iteration's passes sample.
+    pub fn guide(&self) -> &Guide {
+        &self.guide
     }
 
     /// Adds records, in order (the caller fixes the order: rows of the image, then samples).
     pub fn add(&mut self, records: &[GuideRecord]) {
         for r in records {
-            if !(r.value > 0.0 && r.value.is_finite()) {
-                if r.value == 0.0 {
-                    self.count[r.leaf as usize] += 1;
-                }
-                continue;
-            }
             let leaf = r.leaf as usize;
             self.count[leaf] += 1;
+            if !(r.value > 0.0 && r.value.is_finite()) {
+                continue;
+            }
             let tree = &self.guide.dtrees[leaf];
             let energy = &mut self.energy[leaf];
             let mut s = direction_to_square(r.dir);
@@ -352,9 +359,11 @@ impl GuideTrainer {
         }
     }
 
-    /// The guide learned from the records added since [`Self::new`].
-    pub fn finish(self) -> Guide {
-        let mut g = self.guide;
+    /// Ends a training iteration of `iteration_spp` samples per pixel: returns the guide learned from its
+    /// records, to be sampled by the next iteration, and starts collecting anew.
+    pub fn finish_iteration(&mut self, iteration_spp: u64) -> Guide {
+        let _ = iteration_spp;
+        let mut g = self.guide.clone();
         let mut any = false;
         for (tree, energy) in g.dtrees.iter_mut().zip(&self.energy) {
             for (n, e) in tree.nodes.iter_mut().zip(energy) {
@@ -363,6 +372,11 @@ impl GuideTrainer {
             any |= tree.has_light();
         }
         g.trained = any;
+        for e in &mut self.energy {
+            e.fill([0.0; 4]);
+        }
+        self.count.fill(0);
+        self.guide = g.clone();
         g
     }
 }
