@@ -174,6 +174,7 @@ impl EstimatorArgs {
             inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
             sampler: self.sampler.map_or(default_sampler, SamplerArg::kind),
+            guide: crate::integrators::GuideMode::Off,
             connection_roulette: self
                 .connection_roulette
                 .unwrap_or(crate::integrators::bdpt::CONNECTION_ROULETTE),
