@@ -7,7 +7,6 @@ pub mod camera;
 pub mod cli;
 pub mod film;
 pub mod geometry;
-pub mod guide;
 pub mod integrators;
 pub mod light;
 pub mod material;

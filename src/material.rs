@@ -50,6 +50,17 @@ pub struct Material {
 }
 
 impl Material {
+    /// True if the material's BSDF has a Dirac-delta lobe (smooth glass, mirrors, a plastic's coat): what
+    /// [`crate::bsdf::Bsdf::has_delta_lobe`] says of the BSDFs it makes.
+    pub fn has_delta_lobe(&self) -> bool {
+        match &self.kind {
+            MaterialKind::Diffuse { .. } => false,
+            MaterialKind::Dielectric { roughness, .. }
+            | MaterialKind::Conductor { roughness, .. } => roughness.is_none(),
+            MaterialKind::ThinDielectric { .. } | MaterialKind::Plastic { .. } => true,
+        }
+    }
+
     pub fn diffuse(name: &str, albedo: Rgb) -> Self {
         Material {
             name: name.to_string(),

@@ -134,6 +134,12 @@ pub struct EstimatorArgs {
     /// 0 traces every ray [default: 0.2].
     #[arg(long, value_name = "KAPPA", value_parser = parse_connection_roulette)]
     pub connection_roulette: Option<f32>,
+    /// BDPT only: N extra walks, each through specular (mirror, glass) surfaces only, from the first
+    /// diffuse or glossy vertex of every camera subpath, for caustics that only a camera path hitting the
+    /// light (s = 0) or light tracing (t = 1) can find, such as a caustic seen directly or through glass;
+    /// unbiased (multi-sample MIS, Veach 1997 §9.2.4). 0 makes none [default: 4].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
+    pub specular_splits: Option<u32>,
     /// No progress bar.
     #[arg(long, short)]
     pub quiet: bool,
@@ -174,7 +180,9 @@ impl EstimatorArgs {
             inject_nan: self.inject_nan,
             hide_emitters: scene.defaults.hide_emitters,
             sampler: self.sampler.map_or(default_sampler, SamplerArg::kind),
-            guide: crate::integrators::GuideMode::Off,
+            specular_splits: self
+                .specular_splits
+                .unwrap_or(crate::integrators::bdpt::SPECULAR_SPLITS),
             connection_roulette: self
                 .connection_roulette
                 .unwrap_or(crate::integrators::bdpt::CONNECTION_ROULETTE),
@@ -217,6 +225,11 @@ pub fn replay_command(
             " --connection-roulette {}",
             settings.connection_roulette
         ));
+    }
+    if settings.kind == IntegratorKind::Bdpt
+        && settings.specular_splits != crate::integrators::bdpt::SPECULAR_SPLITS
+    {
+        c.push_str(&format!(" --specular-splits {}", settings.specular_splits));
     }
     for (k, v) in defines {
         c.push_str(&format!(" -D {k}={v}"));

@@ -363,6 +363,10 @@ pub fn metadata(
             "veach.connection_roulette".into(),
             i.connection_roulette.to_string(),
         ));
+        meta.push((
+            "veach.specular_splits".into(),
+            i.specular_splits.to_string(),
+        ));
     }
     // one attribute per estimator with bad samples, e.g. veach.bad_samples.s2t3 = "count=4 first_pixel=5,6 first_sample=7"
     for r in out.stats.bad_by_estimator.rows() {

@@ -18,12 +18,10 @@ pub mod roulette;
 
 pub use aux::{AuxImages, AuxRequest};
 
-use crate::guide::{Guide, GuideRecord};
 use crate::math::Rgb;
 use crate::sampling::{MisHeuristic, Sampler, SamplerKind};
 use crate::scene::Scene;
 use crate::stats::{is_valid_contribution, BadSampleTable, Estimator};
-use std::sync::Arc;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum IntegratorKind {
@@ -80,26 +78,9 @@ pub struct IntegratorSettings {
     pub connection_roulette: f32,
     /// The random numbers: independent, or Owen-scrambled Sobol (see [`crate::sampling::sobol`]).
     pub sampler: SamplerKind,
-    /// Path guiding of camera-side walks (path tracer, BDPT's camera subpaths; see [`crate::guide`]).
-    pub guide: GuideMode,
-}
-
-/// Whether and how camera-side walks sample a learned guide ([`crate::guide`]).
-#[derive(Clone, Debug, Default)]
-pub enum GuideMode {
-    /// BSDF sampling only.
-    #[default]
-    Off,
-    /// The render loop learns a guide over its first passes (training iterations) and samples it.
-    Learn,
-    /// Sample this guide throughout, learning nothing (tests and benchmarks).
-    Fixed(Arc<Guide>),
-}
-
-impl GuideMode {
-    pub fn is_off(&self) -> bool {
-        matches!(self, GuideMode::Off)
-    }
+    /// BDPT only: extra walks through specular chains from a camera subpath's first non-delta vertices, for
+    /// the paths only s = 0 and t = 1 can make (see [`bdpt::SPECULAR_SPLITS`]); 0 makes none.
+    pub specular_splits: u32,
 }
 
 /// Where [`IntegratorSettings::inject_nan`] replaces a contribution by NaN.
@@ -122,7 +103,7 @@ impl Default for IntegratorSettings {
             hide_emitters: false,
             connection_roulette: bdpt::CONNECTION_ROULETTE,
             sampler: SamplerKind::Independent,
-            guide: GuideMode::Off,
+            specular_splits: bdpt::SPECULAR_SPLITS,
         }
     }
 }
@@ -144,14 +125,6 @@ pub struct ThreadState {
     /// one sample: `veach render --pixel X,Y --sample I`).
     pub trace: Option<Vec<String>>,
     inject_nan: Option<InjectedNan>,
-    /// The guide camera-side walks sample this pass (None: BSDF sampling only). Set by the render loop
-    /// between passes; [`GuideMode::Fixed`] installs its guide here from the start.
-    pub guide: Option<Arc<Guide>>,
-    /// Training records of this thread's samples, while the render loop learns a guide
-    /// ([`GuideMode::Learn`]); integrators push to it only when `guide_learning` is set.
-    pub guide_records: Vec<GuideRecord>,
-    /// True while the render loop collects [`Self::guide_records`].
-    pub guide_learning: bool,
 }
 
 impl ThreadState {
@@ -173,12 +146,6 @@ impl ThreadState {
             current: (0, 0, 0),
             trace: None,
             inject_nan: settings.inject_nan,
-            guide: match &settings.guide {
-                GuideMode::Fixed(g) => Some(g.clone()),
-                _ => None,
-            },
-            guide_records: Vec::new(),
-            guide_learning: false,
         }
     }
 

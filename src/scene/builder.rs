@@ -229,7 +229,8 @@ impl SceneBuilder {
                     .collect(),
             })
             .collect();
-        Ok(Scene {
+        let mut scene = Scene {
+            specular_spheres: Vec::new(),
             flat_frames,
             meshes: self.meshes,
             mesh_shape: self.mesh_shape,
@@ -246,7 +247,9 @@ impl SceneBuilder {
             defaults: self.defaults,
             accel,
             source: self.source,
-        })
+        };
+        scene.refresh_specular_spheres();
+        Ok(scene)
     }
 }
 

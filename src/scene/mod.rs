@@ -60,6 +60,10 @@ impl Default for RenderDefaults {
     }
 }
 
+/// The fraction of directions around a vertex covered by specular shapes at which it makes all its
+/// specular splits ([`Scene::split_count`]): 5 %, a sphere of radius r seen from 2.2 r.
+pub const SPLIT_COVERAGE: f32 = 0.05;
+
 pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// Shape index of each mesh / sphere.
@@ -83,6 +87,9 @@ pub struct Scene {
     /// normal. Made by [`SceneBuilder::build`] with [`triangle_shading`], bit for bit what
     /// `interaction` would compute.
     pub flat_frames: Vec<Vec<Frame>>,
+    /// Bounding spheres (centre, radius) of the shapes whose material has a delta lobe, for the number of
+    /// specular splits at a vertex ([`Scene::split_count`]).
+    pub specular_spheres: Vec<(Vec3, f32)>,
     /// Where the scene came from (for metadata).
     pub source: String,
     /// Problems found while building (the scene still renders).
@@ -205,6 +212,55 @@ impl Scene {
     pub fn bsdf(&self, si: &SurfaceInteraction, wo: Vec3) -> SurfaceBsdf {
         let mat = &self.materials[self.shapes[si.shape as usize].material as usize];
         SurfaceBsdf::new(mat.bsdf(si), si.shading, si.ng, wo, mat.two_sided)
+    }
+
+    /// How many specular splits (BDPT's [`crate::integrators::bdpt::SPECULAR_SPLITS`]) a vertex at `p`
+    /// makes, of at most `n_max`: n_max · min(1, c / [`SPLIT_COVERAGE`]) rounded, where c is the fraction of
+    /// all directions around `p` that the bounding spheres of specular shapes cover (a sphere of radius r at
+    /// distance d covers (1 − √(1 − r²/d²)) / 2; one containing `p` covers everything). A function of the
+    /// position only, so the MIS weights can recompute it for any path.
+    #[inline]
+    pub fn split_count(&self, p: Vec3, n_max: u32) -> u32 {
+        if n_max == 0 {
+            return 0;
+        }
+        let mut c = 0.0f32;
+        for &(centre, r) in &self.specular_spheres {
+            let d2 = (centre - p).length_squared();
+            let q = r * r / d2;
+            c += if q >= 1.0 {
+                1.0
+            } else {
+                0.5 * q / (1.0 + (1.0 - q).sqrt())
+            };
+        }
+        ((n_max as f32 * (c / SPLIT_COVERAGE).min(1.0)).round() as u32).min(n_max)
+    }
+
+    /// Recomputes [`Scene::specular_spheres`] from the shapes and their materials (after a material
+    /// changed).
+    pub fn refresh_specular_spheres(&mut self) {
+        let spheres = self
+            .spheres
+            .iter()
+            .zip(&self.sphere_shape)
+            .map(|(s, &shape)| (shape, s.center, s.radius));
+        let meshes = self.meshes.iter().zip(&self.mesh_shape).map(|(m, &shape)| {
+            let mut b = Bounds3::EMPTY;
+            for &p in &m.positions {
+                b.include(p);
+            }
+            let (c, r) = b.bounding_sphere();
+            (shape, c, r)
+        });
+        let (shapes, materials) = (&self.shapes, &self.materials);
+        self.specular_spheres = spheres
+            .chain(meshes)
+            .filter(|&(shape, _, _)| {
+                materials[shapes[shape as usize].material as usize].has_delta_lobe()
+            })
+            .map(|(_, c, r)| (c, r))
+            .collect();
     }
 
     pub fn bounds(&self) -> Bounds3 {

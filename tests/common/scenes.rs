@@ -198,6 +198,7 @@ pub fn set_material(scene: &mut Scene, shape: &str, m: Material) {
         .find(|s| s.name == shape)
         .unwrap_or_else(|| panic!("no shape named {shape:?}"));
     s.material = id;
+    scene.refresh_specular_spheres();
 }
 
 /// A small procedural lat-long sky (Mitsuba's envmap layout: row 0 is the top, +y): a smooth, strictly

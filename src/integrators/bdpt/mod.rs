@@ -17,7 +17,8 @@ pub mod verify;
 pub mod vertex;
 
 use super::{IntegratorSettings, ThreadState};
-use crate::math::Rgb;
+use crate::bsdf::TransportMode;
+use crate::math::{Ray, Rgb};
 use crate::sampling::{rng, Sampler};
 use crate::scene::Scene;
 use crate::stats::Estimator;
@@ -33,6 +34,8 @@ pub struct BdptBuffers {
     pub mis: mis::MisScratch,
     /// Partial sums of `cam` and `light` for [`weight_with_endpoint`]: see [`BdptBuffers::prepare_mis`].
     pub prefixes: mis_recursive::MisPrefixes,
+    /// The camera subpath of one specular split ([`SPECULAR_SPLITS`]): a prefix of `cam`, then its chain.
+    pub split: Vec<Vertex>,
 }
 
 impl BdptBuffers {
@@ -45,6 +48,7 @@ impl BdptBuffers {
                 entries: Vec::with_capacity(2 * n),
             },
             prefixes: mis_recursive::MisPrefixes::with_capacity(n),
+            split: Vec::with_capacity(n),
         }
     }
 
@@ -85,7 +89,7 @@ pub fn weight_of_join(
     sampled: Option<&Vertex>,
     dirs: Option<&connect::JoinDirections>,
 ) -> f32 {
-    mis_recursive::weight(
+    let w = mis_recursive::weight(
         scene,
         &buf.light,
         &buf.cam,
@@ -95,7 +99,8 @@ pub fn weight_of_join(
         sampled,
         dirs,
         settings.mis,
-    )
+    );
+    with_split_count(scene, w, &buf.light, &buf.cam, s, t, settings)
 }
 
 /// The same weight as [`weight_with_endpoint`] by the reference walk of [`mis::weight`] (O(k) per
@@ -111,7 +116,7 @@ pub fn weight_with_endpoint_walk(
     let BdptBuffers {
         cam, light, mis, ..
     } = buf;
-    match sampled {
+    let w = match sampled {
         Some(v) if t == 1 => {
             let saved = std::mem::replace(&mut cam[0], *v);
             let w = mis::weight(scene, light, cam, s, t, settings.mis, mis);
@@ -132,7 +137,248 @@ pub fn weight_with_endpoint_walk(
             w
         }
         _ => mis::weight(scene, light, cam, s, t, settings.mis, mis),
+    };
+    with_split_count(scene, w, light, cam, s, t, settings)
+}
+
+/// The default of [`IntegratorSettings::specular_splits`].
+///
+/// **Specular splits.** Some paths only two strategies can make: E S* D S+ L, a camera chain through
+/// specular (delta) vertices S to the first diffuse or glossy vertex D, then a specular chain to an emitter
+/// (a caustic seen directly or through glass). Every connection there joins a delta vertex, so only s = 0
+/// (the camera subpath hits the emitter) and, when D is the camera's first vertex, t = 1 (light tracing)
+/// have a density; in the anchor scene's caustic s = 0 carries most of their weight, a rare event per
+/// sample. At every camera vertex D whose predecessors on the subpath all scattered through delta lobes,
+/// BDPT traces N more walks that sample D's BSDF and then follow delta lobes only ([`split_walks`]), and
+/// counts the emitters they reach after at least one delta vertex. N is at most this constant (or
+/// `--specular-splits`), fewer where specular shapes cover little of D's surroundings
+/// ([`Scene::split_count`], a function of D's position, so every weight can recompute it). s = 0 then
+/// makes such paths with n_0 = N + 1 samples per camera sample, and the weights are Veach's multi-sample balance (or power)
+/// heuristic with unequal counts (1997, §9.2.1, eq. 9.7): each s = 0 sample adds f / (n_0 p_0 + p_{t=1}),
+/// t = 1 adds f / (n_0 p_0 + p_{t=1}) (powers of n p for the power heuristic). Everything else keeps
+/// n = 1: a split that leaves the chain (reaches a non-delta vertex, or scatters D through a delta lobe)
+/// adds nothing.
+pub const SPECULAR_SPLITS: u32 = 4;
+
+/// True if the path that (s, t) joins is one that specular splits also make (see [`SPECULAR_SPLITS`]):
+/// among its inner vertices exactly one, D, scattered through a non-delta lobe, at least one delta vertex
+/// lies between D and the emitter, and every vertex between the lens and D is delta. Only s = 0 and t = 1
+/// (with D the camera's first vertex) can make such a path.
+#[inline]
+pub fn split_class(light: &[Vertex], cam: &[Vertex], s: usize, t: usize) -> bool {
+    split_vertex(light, cam, s, t).is_some()
+}
+
+/// D of a path [`split_class`] accepts.
+#[inline]
+pub fn split_vertex<'a>(
+    light: &'a [Vertex],
+    cam: &'a [Vertex],
+    s: usize,
+    t: usize,
+) -> Option<&'a Vertex> {
+    if s == 0 {
+        // lens, (delta)*, D, (delta)+, emitter
+        if t < 4 {
+            return None;
+        }
+        let inner = &cam[1..t - 1];
+        let mut non_delta = inner.iter().enumerate().filter(|(_, v)| !v.delta);
+        match (non_delta.next(), non_delta.next()) {
+            (Some((d, v)), None) if d + 1 < inner.len() => Some(v),
+            _ => None,
+        }
+    } else if t == 1 {
+        // emitter, (delta)+, D joined to the lens
+        (s >= 3 && light[1..s - 1].iter().all(|v| v.delta)).then(|| &light[s - 1])
+    } else {
+        None
     }
+}
+
+/// n_0 − 1, the specular splits D made (of at most `splits`), for a path [`split_class`] accepts (0 for
+/// any other).
+#[inline]
+pub fn split_count_of(
+    scene: &Scene,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    splits: u32,
+) -> u32 {
+    if splits == 0 {
+        return 0;
+    }
+    split_vertex(light, cam, s, t).map_or(0, |d| scene.split_count(d.p, splits))
+}
+
+/// The weight `w` of (s, t) computed with one sample per strategy, turned into the weight with n_0 =
+/// N + 1 samples of s = 0 where the path is one specular splits also make ([`split_class`]). There only
+/// s = 0 and t = 1 have densities, so 1 / w − 1 is the other one's term T(p_other / p_own) of the
+/// heuristic, and T is a power (T(n r) = T(n) T(r)).
+#[inline]
+fn with_split_count(
+    scene: &Scene,
+    w: f32,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    settings: &IntegratorSettings,
+) -> f32 {
+    split_corrected_weight(
+        scene,
+        w,
+        light,
+        cam,
+        s,
+        t,
+        settings.specular_splits,
+        settings.mis,
+    )
+}
+
+/// [`with_split_count`] for at most `splits` splits per vertex and `heuristic` (also used by
+/// [`verify::all_weights`]).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn split_corrected_weight(
+    scene: &Scene,
+    w: f32,
+    light: &[Vertex],
+    cam: &[Vertex],
+    s: usize,
+    t: usize,
+    splits: u32,
+    heuristic: crate::sampling::MisHeuristic,
+) -> f32 {
+    match split_count_of(scene, light, cam, s, t, splits) {
+        0 => w,
+        n => split_count_weight(w, s == 0, n, heuristic),
+    }
+}
+
+/// The weight of s = 0 (`s_is_zero`) or t = 1 on a path only they can make, from its one-sample-per-strategy
+/// weight `w`, when s = 0 has `splits` + 1 samples: with T the heuristic's term and 1 / w − 1 = T(p_other /
+/// p_own), s = 0 gets 1 / (1 + (1 / w − 1) / T(n_0)) and t = 1 gets 1 / (1 + (1 / w − 1) · T(n_0)); the two
+/// still sum to one.
+#[inline]
+pub fn split_count_weight(
+    w: f32,
+    s_is_zero: bool,
+    splits: u32,
+    heuristic: crate::sampling::MisHeuristic,
+) -> f32 {
+    if w <= 0.0 {
+        return w;
+    }
+    let n0 = heuristic.ratio_term(splits as f64 + 1.0);
+    let other = 1.0 / w as f64 - 1.0;
+    let w = if s_is_zero {
+        1.0 / (1.0 + other / n0)
+    } else {
+        1.0 / (1.0 + other * n0)
+    };
+    w as f32
+}
+
+/// The specular splits of one sample ([`SPECULAR_SPLITS`]), after its connections: their weighted
+/// contributions to the pixel (each already divided by n_0), drawn from the light subpath's stream (done
+/// with by then, so the rest of the sample draws the same numbers with and without splits).
+fn split_walks(
+    scene: &Scene,
+    settings: &IntegratorSettings,
+    buf: &mut BdptBuffers,
+    sampler: &mut Sampler,
+    ts: &mut ThreadState,
+    pixel: usize,
+) -> Rgb {
+    let record = ts.aux.enabled();
+    let mut endpoint = Vertex::camera(glam::Vec3::ZERO, glam::Vec3::ZERO, Rgb::ZERO, 0.0);
+    let mut dirs = connect::JoinDirections::NONE;
+    let mut shadow = connect::ShadowRay::NONE;
+    let mut l = Rgb::ZERO;
+    for j in 1..buf.cam.len() {
+        let d = buf.cam[j];
+        let vertex::VertexKind::Surface { bsdf, .. } = &d.kind else {
+            break;
+        };
+        let n = if bsdf.is_delta() {
+            0
+        } else {
+            scene.split_count(d.p, settings.specular_splits)
+        };
+        let n0 = (n + 1) as f32;
+        {
+            for _ in 0..n {
+                let u_lobe = sampler.next_1d();
+                let Some(bs) =
+                    bsdf.sample(d.wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
+                else {
+                    continue;
+                };
+                if bs.delta {
+                    continue;
+                }
+                buf.split.clear();
+                buf.split.extend_from_slice(&buf.cam[..=j]);
+                // D's predecessor seen from D along the split's direction, as the walk sets it
+                let rev = buf.split[j].convert_density_to_prev(bs.pdf_rev, &buf.split[j - 1]);
+                buf.split[j - 1].pdf_rev = rev;
+                buf.split[j].delta = false;
+                let side = if d.ng.dot(bs.wi) >= 0.0 { d.ng } else { -d.ng };
+                let ray = Ray::new(
+                    crate::math::offset_ray_origin(d.p, side),
+                    bs.wi,
+                    f32::INFINITY,
+                );
+                subpath::random_walk(
+                    scene,
+                    ray,
+                    d.beta * bs.weight,
+                    bs.pdf,
+                    (settings.max_depth as usize + 1).saturating_sub(j + 1) as u32,
+                    settings.rr_depth,
+                    TransportMode::Radiance,
+                    sampler,
+                    &mut buf.split,
+                    ts,
+                    true,
+                );
+                // emitters after at least one delta vertex past D
+                for t in (j + 3)..=buf.split.len() {
+                    let Some((conn, _)) = connect::connect_deferred(
+                        scene,
+                        &[],
+                        &buf.split,
+                        0,
+                        t,
+                        sampler,
+                        &mut endpoint,
+                        &mut dirs,
+                        &mut shadow,
+                    ) else {
+                        continue;
+                    };
+                    let w = mis::weight(scene, &[], &buf.split, 0, t, settings.mis, &mut buf.mis);
+                    let w = split_count_weight(w, true, n, settings.mis);
+                    let unweighted = conn.c / n0;
+                    let estimator = Estimator::Strategy { s: 0, t: t as u32 };
+                    if let Some(c) = ts.admit(estimator, unweighted * w) {
+                        l += c;
+                        if record {
+                            ts.aux.record_strategy(0, t as u32, pixel, unweighted, w);
+                        }
+                    }
+                }
+            }
+        }
+        if !d.delta {
+            break;
+        }
+    }
+    l
 }
 
 /// The default of [`IntegratorSettings::connection_roulette`]: κ = 0.2 (benches/README.md, "BDPT connections
@@ -290,7 +536,26 @@ pub fn sample(
                     continue;
                 }
             }
-            let c = if q < 1.0 { conn.c * w / q } else { conn.c * w };
+            // s = 0 shares the paths that specular splits make with them: one of n_0 samples
+            let unweighted = match s {
+                0 => match split_count_of(
+                    scene,
+                    &buf.light,
+                    &buf.cam,
+                    0,
+                    t,
+                    settings.specular_splits,
+                ) {
+                    0 => conn.c,
+                    n => conn.c / (n + 1) as f32,
+                },
+                _ => conn.c,
+            };
+            let c = if q < 1.0 {
+                unweighted * w / q
+            } else {
+                unweighted * w
+            };
             ts.trace(|| {
                 let to = conn
                     .raster
@@ -313,7 +578,8 @@ pub fn sample(
                 Some(r) => {
                     if ts.splat(estimator, r, c) && record {
                         let i = ts.pixel_index(r);
-                        ts.aux.record_strategy(s as u32, t as u32, i, conn.c / q, w);
+                        ts.aux
+                            .record_strategy(s as u32, t as u32, i, unweighted / q, w);
                     }
                 }
                 None => {
@@ -323,11 +589,14 @@ pub fn sample(
                     l += c;
                     if record {
                         ts.aux
-                            .record_strategy(s as u32, t as u32, pixel, conn.c / q, w);
+                            .record_strategy(s as u32, t as u32, pixel, unweighted / q, w);
                     }
                 }
             }
         }
+    }
+    if settings.specular_splits > 0 {
+        l += split_walks(scene, settings, &mut buf, light_sampler, ts, pixel);
     }
     ts.bdpt = buf;
     l

@@ -11,7 +11,9 @@ use crate::scene::Scene;
 use glam::Vec2;
 
 /// Extends `path` (which holds the endpoint) by at most `max_new` surface vertices along `ray`.
-/// `pdf_dir` is the solid-angle density of `ray.d` at the endpoint.
+/// `pdf_dir` is the solid-angle density of `ray.d` at the endpoint. With `delta_only` the walk ends at the
+/// first vertex whose sampled lobe is not a Dirac delta (that vertex is kept): the specular chains of
+/// [`super::SPECULAR_SPLITS`].
 #[allow(clippy::too_many_arguments)]
 pub fn random_walk(
     scene: &Scene,
@@ -24,6 +26,7 @@ pub fn random_walk(
     sampler: &mut Sampler,
     path: &mut Vec<Vertex>,
     ts: &mut ThreadState,
+    delta_only: bool,
 ) {
     if max_new == 0 {
         return;
@@ -50,6 +53,10 @@ pub fn random_walk(
         };
         let wo = -ray.d;
         let bsdf = scene.bsdf(&si, wo);
+        // a specular chain ends at a surface without delta lobes: kept only if it emits (the chain's s = 0)
+        if delta_only && !bsdf.bsdf.has_delta_lobe() && si.light.is_none() {
+            break;
+        }
         let mut v = Vertex::surface(&si, bsdf, wo, beta);
         let prev = path.last().expect("walk starts from an endpoint");
         // the segment's geometry is measured once, for this density and for the reverse one below (and the
@@ -65,6 +72,9 @@ pub fn random_walk(
         let Some(bs) = bsdf.sample(wo, u_lobe, sampler.next_2d(), mode) else {
             break;
         };
+        if delta_only && !bs.delta {
+            break;
+        }
         beta *= bs.weight;
         eta_scale = eta_scale.after(bs.eta, mode);
         let n = path.len();
@@ -122,6 +132,7 @@ pub fn camera_subpath(
         sampler,
         path,
         ts,
+        false,
     );
 }
 
@@ -186,5 +197,6 @@ pub fn light_subpath(
         sampler,
         path,
         ts,
+        false,
     );
 }

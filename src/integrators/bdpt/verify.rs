@@ -123,8 +123,19 @@ pub fn split(scene: &Scene, z: &[Vertex], s: usize) -> Option<(Vec<Vertex>, Vec<
 }
 
 /// The MIS weights of every strategy that can build the joined path `z` (None for those that cannot:
-/// connections through specular vertices, s = 0 to a point light). Their sum is one.
+/// connections through specular vertices, s = 0 to a point light), for the default estimator (with
+/// [`super::SPECULAR_SPLITS`]). Their sum is one.
 pub fn all_weights(scene: &Scene, z: &[Vertex], heuristic: MisHeuristic) -> Vec<Option<f32>> {
+    all_weights_with_splits(scene, z, heuristic, super::SPECULAR_SPLITS)
+}
+
+/// [`all_weights`] with at most `splits` specular splits per vertex (s = 0's count on the paths they make).
+pub fn all_weights_with_splits(
+    scene: &Scene,
+    z: &[Vertex],
+    heuristic: MisHeuristic,
+    splits: u32,
+) -> Vec<Option<f32>> {
     let k = z.len() - 1;
     let mut scratch = mis::MisScratch::default();
     let z0_point = matches!(&z[0].kind, VertexKind::Light { light } if scene.lights[*light as usize].is_delta_position());
@@ -139,14 +150,9 @@ pub fn all_weights(scene: &Scene, z: &[Vertex], heuristic: MisHeuristic) -> Vec<
                 return None;
             }
             let (light, cam) = split(scene, z, s)?;
-            Some(mis::weight(
-                scene,
-                &light,
-                &cam,
-                s,
-                t,
-                heuristic,
-                &mut scratch,
+            let w = mis::weight(scene, &light, &cam, s, t, heuristic, &mut scratch);
+            Some(super::split_corrected_weight(
+                scene, w, &light, &cam, s, t, splits, heuristic,
             ))
         })
         .collect()

@@ -1,0 +1,274 @@
+//! BDPT's specular splits ([`veach::integrators::bdpt::SPECULAR_SPLITS`]): extra s = 0 walks through
+//! specular chains, weighted with unequal sample counts. They must leave every image's expectation alone
+//! (against BDPT without splits and against the path tracer), keep the unweighted s = 0 estimate unbiased,
+//! and lower the variance of caustics that only s = 0 and t = 1 can make.
+mod common;
+
+use common::scenes::open_box;
+use common::{assert_agree_resolved, block_images, pixel_stats, region_stats, settings};
+use glam::Vec3;
+use veach::geometry::Sphere;
+use veach::integrators::IntegratorKind;
+use veach::material::Material;
+use veach::render::RenderSettings;
+use veach::scene::Scene;
+
+/// An open box lit by a small ceiling light, with a glass sphere standing on the floor (its caustic lies on
+/// the floor, seen directly and through the sphere) and a mirror sphere (its reflection of the light
+/// lands on the walls).
+fn caustic_box(res: u32) -> Scene {
+    let mut b = open_box(res, 0.2, 12.0);
+    let glass = b.material(Material::dielectric("glass", 1.5, None));
+    let mirror = b.material(Material::mirror("mirror", Vec3::splat(0.9)));
+    b.sphere(
+        "glass",
+        Sphere {
+            center: Vec3::new(0.35, -0.6, 0.2),
+            radius: 0.4,
+            flip: false,
+        },
+        glass,
+        None,
+    );
+    b.sphere(
+        "mirror",
+        Sphere {
+            center: Vec3::new(-0.45, -0.65, -0.4),
+            radius: 0.35,
+            flip: false,
+        },
+        mirror,
+        None,
+    );
+    b.build().unwrap()
+}
+
+fn with_splits(mut s: RenderSettings, n: u32) -> RenderSettings {
+    s.integrator.specular_splits = n;
+    s
+}
+
+/// The whole image, its four quadrants and the floor's band under the glass sphere, as block estimates.
+fn regions(images: &[Vec<f64>], res: u32) -> Vec<common::MeanStderr> {
+    let mut out = vec![region_stats(images, |_| true)];
+    for q in 0..4u32 {
+        out.push(region_stats(images, |i| {
+            let (x, y) = (i as u32 % res, i as u32 / res);
+            (x >= res / 2) as u32 + 2 * (y >= res / 2) as u32 == q
+        }));
+    }
+    out.push(region_stats(images, |i| {
+        let (x, y) = (i as u32 % res, i as u32 / res);
+        x >= res / 2 && y >= 3 * res / 4
+    }));
+    out
+}
+
+#[test]
+fn splits_leave_bdpt_unbiased_and_agree_with_the_path_tracer() {
+    let res = 24;
+    let scene = caustic_box(res);
+    let blocks = 16;
+    let base = settings(IntegratorKind::Bdpt, 64, 8, 21);
+    let off = regions(
+        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
+        res,
+    );
+    let on = regions(
+        &block_images(&scene, &with_splits(base.clone(), 4), blocks),
+        res,
+    );
+    let path = regions(
+        &block_images(&scene, &settings(IntegratorKind::Path, 512, 8, 21), blocks),
+        res,
+    );
+    for (r, ((a, b), c)) in on.iter().zip(&off).zip(&path).enumerate() {
+        // 4 σ over 12 comparisons; a 7 % bias would be seen
+        assert_agree_resolved(a, b, 4.0, 0.07, &format!("splits vs none, region {r}"));
+        assert_agree_resolved(a, c, 4.0, 0.07, &format!("splits vs path, region {r}"));
+    }
+}
+
+/// The power heuristic's weights with unequal counts, and a split count other than the default.
+#[test]
+fn splits_stay_unbiased_under_the_power_heuristic() {
+    let res = 24;
+    let scene = caustic_box(res);
+    let blocks = 16;
+    let mut base = settings(IntegratorKind::Bdpt, 128, 8, 41);
+    base.integrator.mis = veach::sampling::MisHeuristic::Power;
+    let off = regions(
+        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
+        res,
+    );
+    let on = regions(
+        &block_images(&scene, &with_splits(base.clone(), 7), blocks),
+        res,
+    );
+    for (r, (a, b)) in on.iter().zip(&off).enumerate() {
+        assert_agree_resolved(a, b, 4.0, 0.07, &format!("power heuristic, region {r}"));
+    }
+}
+
+/// Mean over the floor band of the per-pixel variance of one block's estimate.
+fn band_variance(images: &[Vec<f64>], res: u32) -> f64 {
+    let p = pixel_stats(images);
+    let band: Vec<f64> = p
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| (*i as u32 % res) >= res / 2 && (*i as u32 / res) >= 3 * res / 4)
+        .map(|(_, m)| m.stderr * m.stderr * m.n as f64)
+        .collect();
+    band.iter().sum::<f64>() / band.len() as f64
+}
+
+#[test]
+fn splits_lower_the_caustics_variance() {
+    let res = 24;
+    let scene = caustic_box(res);
+    let blocks = 16;
+    let base = settings(IntegratorKind::Bdpt, 16, 8, 61);
+    let v_off = band_variance(
+        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
+        res,
+    );
+    let v_on = band_variance(
+        &block_images(&scene, &with_splits(base.clone(), 4), blocks),
+        res,
+    );
+    let ratio = v_on / v_off;
+    eprintln!("floor band per-pixel variance, 4 splits / none: {ratio:.3}");
+    assert!(
+        ratio < SPLIT_VARIANCE_BOUND,
+        "4 splits did not lower the caustic's variance enough: {ratio:.3}"
+    );
+}
+
+/// Bound on the floor band's variance ratio in [`splits_lower_the_caustics_variance`] (measured 0.43;
+/// see benches/README.md, "Session 8: specular splits").
+const SPLIT_VARIANCE_BOUND: f64 = 0.8;
+
+/// On a path only s = 0 and t = 1 make, the count-corrected weights still sum to one, and equal the
+/// multi-sample heuristic's n_0 p_0 / (n_0 p_0 + p_1) (balance) for any density ratio.
+#[test]
+fn count_corrected_weights_partition_unity() {
+    use veach::integrators::bdpt::split_count_weight;
+    use veach::sampling::MisHeuristic;
+    for heur in [
+        MisHeuristic::Balance,
+        MisHeuristic::Power,
+        MisHeuristic::Uniform,
+    ] {
+        for splits in [1u32, 4, 7] {
+            for r in [1e-3f64, 0.1, 0.5, 1.0, 2.0, 10.0, 1e3] {
+                // r = p_1 / p_0; one-sample weights
+                let t = heur.ratio_term(r);
+                let (w0, w1) = ((1.0 / (1.0 + t)) as f32, (t / (1.0 + t)) as f32);
+                let a = split_count_weight(w0, true, splits, heur) as f64;
+                let b = split_count_weight(w1, false, splits, heur) as f64;
+                assert!(
+                    (a + b - 1.0).abs() < 1e-5,
+                    "{heur:?} n={splits} r={r}: {a} + {b}"
+                );
+                let n = splits as f64 + 1.0;
+                let expect = match heur {
+                    MisHeuristic::Balance => n / (n + r),
+                    MisHeuristic::Power => n * n / (n * n + r * r),
+                    MisHeuristic::Uniform => 0.5,
+                };
+                assert!(
+                    (a - expect).abs() < 1e-5,
+                    "{heur:?} n={splits} r={r}: {a} vs {expect}"
+                );
+            }
+        }
+    }
+}
+
+/// Which paths the splits also make: lens, delta*, one non-delta vertex D, delta+, emitter (s = 0); emitter,
+/// delta+, D seen by the lens (t = 1).
+#[test]
+fn split_class_is_exactly_the_specular_chains() {
+    use veach::integrators::bdpt::{split_class, vertex::Vertex};
+    let v = |delta: bool| {
+        let mut x = Vertex::camera(Vec3::ZERO, Vec3::Z, Vec3::ONE, 1.0);
+        x.delta = delta;
+        x
+    };
+    // camera subpaths: [lens, inner..., emitter]
+    let path = |inner: &[bool]| -> Vec<Vertex> {
+        let mut p = vec![v(false)];
+        p.extend(inner.iter().map(|&d| v(d)));
+        p.push(v(false));
+        p
+    };
+    let yes = [
+        &[false, true][..],
+        &[true, false, true],
+        &[true, true, false, true, true],
+    ];
+    let no = [
+        &[false][..],
+        &[true],
+        &[false, false, true],
+        &[true, false],
+        &[false, true, false, true],
+        &[true, true],
+    ];
+    for inner in yes {
+        let p = path(inner);
+        assert!(
+            split_class(&[], &p, 0, p.len()),
+            "{inner:?} should be a split path"
+        );
+    }
+    for inner in no {
+        let p = path(inner);
+        assert!(
+            !split_class(&[], &p, 0, p.len()),
+            "{inner:?} is no split path"
+        );
+    }
+    // light subpaths: [emitter, inner..., D]; t = 1
+    let light = |inner: &[bool]| -> Vec<Vertex> {
+        let mut p = vec![v(false)];
+        p.extend(inner.iter().map(|&d| v(d)));
+        p.push(v(false));
+        p
+    };
+    assert!(split_class(&light(&[true]), &[], 3, 1));
+    assert!(split_class(&light(&[true, true]), &[], 4, 1));
+    assert!(!split_class(&light(&[]), &[], 2, 1));
+    assert!(!split_class(&light(&[true, false]), &[], 4, 1));
+    // other strategies never
+    let p = path(&[false, true]);
+    assert!(!split_class(&light(&[true]), &p, 3, 2));
+}
+
+/// The number of splits follows the specular shapes' coverage of a vertex's surroundings: all of them at
+/// 5 % (a sphere of radius r seen from 2.2 r), none far away, all inside a bounding sphere, none without
+/// specular shapes.
+#[test]
+fn split_count_follows_the_specular_coverage() {
+    let scene = caustic_box(8);
+    // the glass sphere: centre (0.35, -0.6, 0.2), radius 0.4; the mirror's is far from these points
+    let c = Vec3::new(0.35, -0.6, 0.2);
+    let at = |d: f32| c + Vec3::new(0.0, 0.0, d);
+    assert_eq!(scene.split_count(at(0.2), 4), 4, "inside");
+    assert_eq!(scene.split_count(at(0.8), 4), 4, "from 2 r: coverage 6.7 %");
+    let far = scene.split_count(Vec3::new(0.9, 0.9, 0.9), 4);
+    assert!(far < 4, "far corner: {far}");
+    assert_eq!(scene.split_count(at(0.8), 0), 0, "splits off");
+    let mut plain = caustic_box(8);
+    common::scenes::set_material(
+        &mut plain,
+        "glass",
+        Material::diffuse("white", Vec3::splat(0.5)),
+    );
+    common::scenes::set_material(
+        &mut plain,
+        "mirror",
+        Material::diffuse("white", Vec3::splat(0.5)),
+    );
+    assert_eq!(plain.split_count(at(0.8), 4), 0, "no specular shapes");
+}
