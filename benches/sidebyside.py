@@ -63,11 +63,12 @@ import numpy as np
 RENDERERS = ["veach-path", "veach-bdpt", "mitsuba-llvm", "mitsuba-scalar"]
 # Not run unless named in --renderers: veach with its Owen-scrambled Sobol sampler (`--sampler sobol`; the
 # names above pin `--sampler independent`, the sampler Mitsuba's `independent` matches)
-EXTRA_RENDERERS = ["veach-path-sobol", "veach-bdpt-sobol"]
+# and veach bdpt without its specular splits (`--specular-splits 0`, the estimator before session 8)
+EXTRA_RENDERERS = ["veach-path-sobol", "veach-bdpt-sobol", "veach-bdpt-nosplit"]
 VARIANT = {"mitsuba-llvm": "llvm_ad_rgb", "mitsuba-scalar": "scalar_rgb"}
 # First guesses of CPU-s per spp at 256 x 256 on the anchor scene, to size the calibration runs only
 GUESS = {"veach-path": 0.09, "veach-bdpt": 0.4, "mitsuba-llvm": 0.045, "mitsuba-scalar": 0.11,
-         "veach-path-sobol": 0.09, "veach-bdpt-sobol": 0.4}
+         "veach-path-sobol": 0.09, "veach-bdpt-sobol": 0.4, "veach-bdpt-nosplit": 0.4}
 # pbrt-v4's bdpt on the anchor scene, 256 x 256, depth 16 (issue 8): CPU-s per spp
 PBRT_BDPT_CPU_PER_SPP = 1.38
 # Mitsuba llvm_ad_rgb path's anchors (issue 8): relMSE at 10 s on 2 threads, whole image and caustic
@@ -135,6 +136,8 @@ def render(args, name, spp, seed, threads, out, warmup=False, home=None):
         cmd = [args.veach, "render", args.scene, "--integrator", name.split("-")[1], "--spp", str(spp),
                "--seed", str(seed), "--threads", str(threads), "-q", "-o", out,
                "--sampler", "sobol" if name.endswith("-sobol") else "independent"]
+        if name.endswith("-nosplit"):
+            cmd += ["--specular-splits", "0"]
         for k, v in defines.items():
             cmd += ["-D", f"{k}={v}"]
         cpu, wall, text = run_timed(cmd)
@@ -519,6 +522,14 @@ def score(result, images, reference, out_dir):
         for t in cost_threads:
             ratio(f"veach {i} sobol / independent, CPU-s per spp, {t}t", cs(f"veach-{i}-sobol", t, "cpu_per_spp"),
                   cs(f"veach-{i}", t, "cpu_per_spp"))
+    for w in wn:
+        ratio(f"veach bdpt / bdpt without specular splits, relMSE {w}", rm("veach-bdpt", w),
+              rm("veach-bdpt-nosplit", w))
+        ratio(f"veach bdpt without specular splits / Mitsuba llvm path, relMSE {w}", rm("veach-bdpt-nosplit", w),
+              rm("mitsuba-llvm", w))
+    for t in cost_threads:
+        ratio(f"veach bdpt / bdpt without specular splits, CPU-s per spp, {t}t", cs("veach-bdpt", t, "cpu_per_spp"),
+              cs("veach-bdpt-nosplit", t, "cpu_per_spp"))
     for t in cost_threads:
         ratio(f"veach path / Mitsuba llvm path, camera paths per CPU-s, {t}t",
               cs("veach-path", t, "paths_per_cpu_s"), cs("mitsuba-llvm", t, "paths_per_cpu_s"), ">= 1")

@@ -50,8 +50,8 @@ pub struct Material {
 }
 
 impl Material {
-    /// True if the material's BSDF has a Dirac-delta lobe (smooth glass, mirrors, a plastic's coat): what
-    /// [`crate::bsdf::Bsdf::has_delta_lobe`] says of the BSDFs it makes.
+    /// True if the material's BSDF has a Dirac-delta lobe (smooth glass, mirrors, a plastic's coat): a walk
+    /// through specular vertices only can continue on it.
     pub fn has_delta_lobe(&self) -> bool {
         match &self.kind {
             MaterialKind::Diffuse { .. } => false,

@@ -139,16 +139,6 @@ impl Bsdf {
         )
     }
 
-    /// True if some lobe is a Dirac delta (mirror, smooth glass, a plastic's smooth coat): a walk through
-    /// specular vertices only can continue here.
-    #[inline]
-    pub fn has_delta_lobe(&self) -> bool {
-        matches!(
-            self,
-            Bsdf::Dielectric(_) | Bsdf::ThinDielectric(_) | Bsdf::Conductor(_) | Bsdf::Plastic(_)
-        )
-    }
-
     /// True if the BSDF can transmit (light passes to the other side of the surface).
     #[inline]
     pub fn transmits(&self) -> bool {

@@ -64,6 +64,10 @@ impl Default for RenderDefaults {
 /// specular splits ([`Scene::split_count`]): 5 %, a sphere of radius r seen from 2.2 r.
 pub const SPLIT_COVERAGE: f32 = 0.05;
 
+/// The most specular shapes [`Scene::split_count`] looks at one by one; with more, it sees one bounding
+/// sphere around them all (so every point near any of them makes all its splits).
+pub const MAX_SPECULAR_SPHERES: usize = 16;
+
 pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// Shape index of each mesh / sphere.
@@ -254,13 +258,24 @@ impl Scene {
             (shape, c, r)
         });
         let (shapes, materials) = (&self.shapes, &self.materials);
-        self.specular_spheres = spheres
+        let all: Vec<(Vec3, f32)> = spheres
             .chain(meshes)
             .filter(|&(shape, _, _)| {
                 materials[shapes[shape as usize].material as usize].has_delta_lobe()
             })
             .map(|(_, c, r)| (c, r))
             .collect();
+        // beyond a few, one sphere around them all: `split_count` stays cheap (it runs at camera vertices)
+        self.specular_spheres = if all.len() > MAX_SPECULAR_SPHERES {
+            let mut b = Bounds3::EMPTY;
+            for &(c, r) in &all {
+                b.include(c - Vec3::splat(r));
+                b.include(c + Vec3::splat(r));
+            }
+            vec![b.bounding_sphere()]
+        } else {
+            all
+        };
     }
 
     pub fn bounds(&self) -> Bounds3 {

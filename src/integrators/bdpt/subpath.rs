@@ -52,11 +52,14 @@ pub fn random_walk(
             break;
         };
         let wo = -ray.d;
-        let bsdf = scene.bsdf(&si, wo);
         // a specular chain ends at a surface without delta lobes: kept only if it emits (the chain's s = 0)
-        if delta_only && !bsdf.bsdf.has_delta_lobe() && si.light.is_none() {
+        if delta_only
+            && si.light.is_none()
+            && !scene.materials[scene.shapes[si.shape as usize].material as usize].has_delta_lobe()
+        {
             break;
         }
+        let bsdf = scene.bsdf(&si, wo);
         let mut v = Vertex::surface(&si, bsdf, wo, beta);
         let prev = path.last().expect("walk starts from an endpoint");
         // the segment's geometry is measured once, for this density and for the reverse one below (and the
