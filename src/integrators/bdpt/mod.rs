@@ -153,9 +153,9 @@ pub fn weight_with_endpoint_walk(
 /// counts the emitters they reach after at least one delta vertex. N is at most this constant (or
 /// `--specular-splits`), fewer where specular shapes cover little of D's surroundings
 /// ([`Scene::split_count`], a function of D's position, so every weight can recompute it). s = 0 then
-/// makes such paths with n_0 = N + 1 samples per camera sample, and the weights are Veach's multi-sample balance (or power)
-/// heuristic with unequal counts (1997, §9.2.1, eq. 9.7): each s = 0 sample adds f / (n_0 p_0 + p_{t=1}),
-/// t = 1 adds f / (n_0 p_0 + p_{t=1}) (powers of n p for the power heuristic). Everything else keeps
+/// makes such paths with n_0 = N + 1 samples per camera sample, and the weights are Veach's multi-sample
+/// balance (or power) heuristic with unequal sample counts (1997, §9.2): each s = 0 sample adds
+/// f / (n_0 p_0 + p_{t=1}), t = 1 adds f / (n_0 p_0 + p_{t=1}) (powers of n p for the power heuristic). Everything else keeps
 /// n = 1: a split that leaves the chain (reaches a non-delta vertex, or scatters D through a delta lobe)
 /// adds nothing.
 pub const SPECULAR_SPLITS: u32 = 4;
@@ -311,7 +311,7 @@ fn split_walks(
         };
         let n0 = (n + 1) as f32;
         {
-            for _ in 0..n {
+            for split in 0..n {
                 let u_lobe = sampler.next_1d();
                 let Some(bs) =
                     bsdf.sample(d.wo, u_lobe, sampler.next_2d(), TransportMode::Radiance)
@@ -364,6 +364,14 @@ fn split_walks(
                     let w = mis::weight(scene, &[], &buf.split, 0, t, settings.mis, &mut buf.mis);
                     let w = split_count_weight(w, true, n, settings.mis);
                     let unweighted = conn.c / n0;
+                    ts.trace(|| {
+                        format!(
+                            "specular split {} of {n} from camera vertex {j}: (s=0, t={t}) unweighted {:.5} MIS weight {w:.5} -> {:.5}",
+                            split + 1,
+                            unweighted,
+                            unweighted * w
+                        )
+                    });
                     let estimator = Estimator::Strategy { s: 0, t: t as u32 };
                     if let Some(c) = ts.admit(estimator, unweighted * w) {
                         l += c;
