@@ -231,6 +231,7 @@ impl SceneBuilder {
             .collect();
         let mut scene = Scene {
             specular_spheres: Vec::new(),
+            area_light_share: 0.0,
             flat_frames,
             meshes: self.meshes,
             mesh_shape: self.mesh_shape,

@@ -94,6 +94,9 @@ pub struct Scene {
     /// Bounding spheres (centre, radius) of the shapes whose material has a delta lobe, for the number of
     /// specular splits at a vertex ([`Scene::split_count`]).
     pub specular_spheres: Vec<(Vec3, f32)>,
+    /// The share of the light sampler's probability (by power) on lights of finite extent that rays can
+    /// hit (area lights): the only ends specular splits look for.
+    pub area_light_share: f32,
     /// Where the scene came from (for metadata).
     pub source: String,
     /// Problems found while building (the scene still renders).
@@ -219,13 +222,15 @@ impl Scene {
     }
 
     /// How many specular splits (BDPT's [`crate::integrators::bdpt::SPECULAR_SPLITS`]) a vertex at `p`
-    /// makes, of at most `n_max`: n_max · min(1, c / [`SPLIT_COVERAGE`]) rounded, where c is the fraction of
-    /// all directions around `p` that the bounding spheres of specular shapes cover (a sphere of radius r at
-    /// distance d covers (1 − √(1 − r²/d²)) / 2; one containing `p` covers everything). A function of the
-    /// position only, so the MIS weights can recompute it for any path.
+    /// makes, of at most `n_max`: n_max · min(1, a · c / [`SPLIT_COVERAGE`]) rounded, where c is the
+    /// fraction of all directions around `p` that the bounding spheres of specular shapes cover (a sphere of
+    /// radius r at distance d covers (1 − √(1 − r²/d²)) / 2; one containing `p` covers everything) and a is
+    /// [`Scene::area_light_share`] (splits end only on area lights: none in a scene lit by point,
+    /// directional or environment lights). A function of the position only, so the MIS weights can
+    /// recompute it for any path.
     #[inline]
     pub fn split_count(&self, p: Vec3, n_max: u32) -> u32 {
-        if n_max == 0 {
+        if n_max == 0 || self.area_light_share <= 0.0 {
             return 0;
         }
         let mut c = 0.0f32;
@@ -238,7 +243,8 @@ impl Scene {
                 0.5 * q / (1.0 + (1.0 - q).sqrt())
             };
         }
-        ((n_max as f32 * (c / SPLIT_COVERAGE).min(1.0)).round() as u32).min(n_max)
+        ((n_max as f32 * (self.area_light_share * c / SPLIT_COVERAGE).min(1.0)).round() as u32)
+            .min(n_max)
     }
 
     /// Recomputes [`Scene::specular_spheres`] from the shapes and their materials (after a material
@@ -265,6 +271,13 @@ impl Scene {
             })
             .map(|(_, c, r)| (c, r))
             .collect();
+        self.area_light_share = (0..self.lights.len())
+            .filter(|&i| {
+                let l = &self.lights[i];
+                !l.is_infinite() && !l.is_delta_position() && !l.is_delta_direction()
+            })
+            .map(|i| self.light_sampler.pmf(i))
+            .sum();
         // beyond a few, one sphere around them all: `split_count` stays cheap (it runs at camera vertices)
         self.specular_spheres = if all.len() > MAX_SPECULAR_SPHERES {
             let mut b = Bounds3::EMPTY;

@@ -145,7 +145,7 @@ pub fn weight_with_endpoint_walk(
 ///
 /// **Specular splits.** Some paths only two strategies can make: E S* D S+ L, a camera chain through
 /// specular (delta) vertices S to the first diffuse or glossy vertex D, then a specular chain to an emitter
-/// (a caustic seen directly or through glass). Every connection there joins a delta vertex, so only s = 0
+/// of finite extent (a caustic seen directly or through glass). Every connection there joins a delta vertex, so only s = 0
 /// (the camera subpath hits the emitter) and, when D is the camera's first vertex, t = 1 (light tracing)
 /// have a density; in the anchor scene's caustic s = 0 carries most of their weight, a rare event per
 /// sample. At every camera vertex D whose predecessors on the subpath all scattered through delta lobes,
@@ -178,8 +178,8 @@ pub fn split_vertex<'a>(
     t: usize,
 ) -> Option<&'a Vertex> {
     if s == 0 {
-        // lens, (delta)*, D, (delta)+, emitter
-        if t < 4 {
+        // lens, (delta)*, D, (delta)+, emitter of finite extent
+        if t < 4 || cam[t - 1].infinite {
             return None;
         }
         let inner = &cam[1..t - 1];
@@ -189,8 +189,9 @@ pub fn split_vertex<'a>(
             _ => None,
         }
     } else if t == 1 {
-        // emitter, (delta)+, D joined to the lens
-        (s >= 3 && light[1..s - 1].iter().all(|v| v.delta)).then(|| &light[s - 1])
+        // emitter of finite extent, (delta)+, D joined to the lens
+        (s >= 3 && !light[0].infinite && light[1..s - 1].iter().all(|v| v.delta))
+            .then(|| &light[s - 1])
     } else {
         None
     }
@@ -346,8 +347,11 @@ fn split_walks(
                     ts,
                     true,
                 );
-                // emitters after at least one delta vertex past D
+                // emitters of finite extent after at least one delta vertex past D
                 for t in (j + 3)..=buf.split.len() {
+                    if buf.split[t - 1].infinite {
+                        continue;
+                    }
                     let Some((conn, _)) = connect::connect_deferred(
                         scene,
                         &[],
