@@ -248,10 +248,7 @@ fn summed_variance(scene: &Scene, s: &RenderSettings, seeds: usize) -> f64 {
 
 /// The variance across images (one per seed) of each pixel, summed over the pixels.
 fn summed_pixel_variance(images: &[Vec<f64>]) -> f64 {
-    pixel_stats(images)
-        .iter()
-        .map(|p| p.stderr * p.stderr * p.n as f64)
-        .sum()
+    common::pixel_variances(images).iter().sum()
 }
 
 #[test]

@@ -5,7 +5,7 @@
 mod common;
 
 use common::scenes::open_box;
-use common::{assert_agree_resolved, block_images, pixel_stats, region_stats, settings};
+use common::{assert_agree_resolved, block_images, pixel_variances, region_stats, settings};
 use glam::Vec3;
 use veach::geometry::Sphere;
 use veach::integrators::IntegratorKind;
@@ -48,6 +48,11 @@ fn with_splits(mut s: RenderSettings, n: u32) -> RenderSettings {
     s
 }
 
+/// The block images of `base` with `n` splits.
+fn split_blocks(scene: &Scene, base: &RenderSettings, n: u32, blocks: usize) -> Vec<Vec<f64>> {
+    block_images(scene, &with_splits(base.clone(), n), blocks)
+}
+
 /// The whole image, its four quadrants and the floor's band under the glass sphere, as block estimates.
 fn regions(images: &[Vec<f64>], res: u32) -> Vec<common::MeanStderr> {
     let mut out = vec![region_stats(images, |_| true)];
@@ -70,14 +75,8 @@ fn splits_leave_bdpt_unbiased_and_agree_with_the_path_tracer() {
     let scene = caustic_box(res);
     let blocks = 16;
     let base = settings(IntegratorKind::Bdpt, 64, 8, 21);
-    let off = regions(
-        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
-        res,
-    );
-    let on = regions(
-        &block_images(&scene, &with_splits(base.clone(), 4), blocks),
-        res,
-    );
+    let off = regions(&split_blocks(&scene, &base, 0, blocks), res);
+    let on = regions(&split_blocks(&scene, &base, 4, blocks), res);
     let path = regions(
         &block_images(&scene, &settings(IntegratorKind::Path, 512, 8, 21), blocks),
         res,
@@ -97,14 +96,8 @@ fn splits_stay_unbiased_under_the_power_heuristic() {
     let blocks = 16;
     let mut base = settings(IntegratorKind::Bdpt, 128, 8, 41);
     base.integrator.mis = veach::sampling::MisHeuristic::Power;
-    let off = regions(
-        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
-        res,
-    );
-    let on = regions(
-        &block_images(&scene, &with_splits(base.clone(), 7), blocks),
-        res,
-    );
+    let off = regions(&split_blocks(&scene, &base, 0, blocks), res);
+    let on = regions(&split_blocks(&scene, &base, 7, blocks), res);
     for (r, (a, b)) in on.iter().zip(&off).enumerate() {
         assert_agree_resolved(a, b, 4.0, 0.07, &format!("power heuristic, region {r}"));
     }
@@ -112,12 +105,12 @@ fn splits_stay_unbiased_under_the_power_heuristic() {
 
 /// Mean over the floor band of the per-pixel variance of one block's estimate.
 fn band_variance(images: &[Vec<f64>], res: u32) -> f64 {
-    let p = pixel_stats(images);
-    let band: Vec<f64> = p
+    let v = pixel_variances(images);
+    let band: Vec<f64> = v
         .iter()
         .enumerate()
         .filter(|(i, _)| (*i as u32 % res) >= res / 2 && (*i as u32 / res) >= 3 * res / 4)
-        .map(|(_, m)| m.stderr * m.stderr * m.n as f64)
+        .map(|(_, &x)| x)
         .collect();
     band.iter().sum::<f64>() / band.len() as f64
 }
@@ -128,14 +121,8 @@ fn splits_lower_the_caustics_variance() {
     let scene = caustic_box(res);
     let blocks = 16;
     let base = settings(IntegratorKind::Bdpt, 16, 8, 61);
-    let v_off = band_variance(
-        &block_images(&scene, &with_splits(base.clone(), 0), blocks),
-        res,
-    );
-    let v_on = band_variance(
-        &block_images(&scene, &with_splits(base.clone(), 4), blocks),
-        res,
-    );
+    let v_off = band_variance(&split_blocks(&scene, &base, 0, blocks), res);
+    let v_on = band_variance(&split_blocks(&scene, &base, 4, blocks), res);
     let ratio = v_on / v_off;
     eprintln!("floor band per-pixel variance, 4 splits / none: {ratio:.3}");
     assert!(
@@ -271,4 +258,15 @@ fn split_count_follows_the_specular_coverage() {
         Material::diffuse("white", Vec3::splat(0.5)),
     );
     assert_eq!(plain.split_count(at(0.8), 4), 0, "no specular shapes");
+    // the same glass sphere lit only by a point light: no split could ever reach it
+    let mut b = common::scenes::ground_and_sphere(0.5, 1.0, Some((c, 0.4)), 3.0, 40.0, 8);
+    b.point_light(Vec3::new(0.0, 2.0, 0.0), Vec3::splat(5.0));
+    let mut point_lit = b.build().unwrap();
+    common::scenes::set_material(
+        &mut point_lit,
+        "sphere",
+        Material::dielectric("glass", 1.5, None),
+    );
+    assert_eq!(point_lit.area_light_share, 0.0);
+    assert_eq!(point_lit.split_count(at(0.2), 4), 0, "point light only");
 }

@@ -89,6 +89,15 @@ pub fn pixel_stats(images: &[Vec<f64>]) -> Vec<MeanStderr> {
         .collect()
 }
 
+/// The variance across [`block_images`]' blocks of each pixel's estimate (one block's variance, not the
+/// mean's).
+pub fn pixel_variances(images: &[Vec<f64>]) -> Vec<f64> {
+    pixel_stats(images)
+        .iter()
+        .map(|p| p.stderr * p.stderr * p.n as f64)
+        .collect()
+}
+
 /// The image mean over the pixels selected by `keep(pixel index)`, as a block estimate over the images.
 pub fn region_stats(images: &[Vec<f64>], keep: impl Fn(usize) -> bool) -> MeanStderr {
     let means: Vec<f64> = images

@@ -100,7 +100,16 @@ pub fn weight_of_join(
         dirs,
         settings.mis,
     );
-    with_split_count(scene, w, &buf.light, &buf.cam, s, t, settings)
+    split_corrected_weight(
+        scene,
+        w,
+        &buf.light,
+        &buf.cam,
+        s,
+        t,
+        settings.specular_splits,
+        settings.mis,
+    )
 }
 
 /// The same weight as [`weight_with_endpoint`] by the reference walk of [`mis::weight`] (O(k) per
@@ -138,7 +147,16 @@ pub fn weight_with_endpoint_walk(
         }
         _ => mis::weight(scene, light, cam, s, t, settings.mis, mis),
     };
-    with_split_count(scene, w, light, cam, s, t, settings)
+    split_corrected_weight(
+        scene,
+        w,
+        light,
+        cam,
+        s,
+        t,
+        settings.specular_splits,
+        settings.mis,
+    )
 }
 
 /// The default of [`IntegratorSettings::specular_splits`].
@@ -215,33 +233,10 @@ pub fn split_count_of(
 }
 
 /// The weight `w` of (s, t) computed with one sample per strategy, turned into the weight with n_0 =
-/// N + 1 samples of s = 0 where the path is one specular splits also make ([`split_class`]). There only
-/// s = 0 and t = 1 have densities, so 1 / w − 1 is the other one's term T(p_other / p_own) of the
-/// heuristic, and T is a power (T(n r) = T(n) T(r)).
-#[inline]
-fn with_split_count(
-    scene: &Scene,
-    w: f32,
-    light: &[Vertex],
-    cam: &[Vertex],
-    s: usize,
-    t: usize,
-    settings: &IntegratorSettings,
-) -> f32 {
-    split_corrected_weight(
-        scene,
-        w,
-        light,
-        cam,
-        s,
-        t,
-        settings.specular_splits,
-        settings.mis,
-    )
-}
-
-/// [`with_split_count`] for at most `splits` splits per vertex and `heuristic` (also used by
-/// [`verify::all_weights`]).
+/// N + 1 samples of s = 0 where the path is one specular splits also make ([`split_class`], N its
+/// [`split_count_of`] for at most `splits`): there only s = 0 and t = 1 have densities, so 1 / w − 1 is the
+/// other one's term T(p_other / p_own) of the heuristic, and T is a power (T(n r) = T(n) T(r)); see
+/// [`split_count_weight`]. The renderer's weights and [`verify::all_weights`] both go through it.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn split_corrected_weight(
@@ -311,7 +306,10 @@ fn split_walks(
             scene.split_count(d.p, settings.specular_splits)
         };
         let n0 = (n + 1) as f32;
-        {
+        if n > 0 {
+            // the prefix up to D, copied once; each split truncates back to it
+            buf.split.clear();
+            buf.split.extend_from_slice(&buf.cam[..=j]);
             for split in 0..n {
                 let u_lobe = sampler.next_1d();
                 let Some(bs) =
@@ -322,11 +320,12 @@ fn split_walks(
                 if bs.delta {
                     continue;
                 }
-                buf.split.clear();
-                buf.split.extend_from_slice(&buf.cam[..=j]);
-                // D's predecessor seen from D along the split's direction, as the walk sets it
+                buf.split.truncate(j + 1);
+                // D's predecessor seen from D along the split's direction, as the walk sets it; D's own
+                // reverse density is set again by the walk's next vertex
                 let rev = buf.split[j].convert_density_to_prev(bs.pdf_rev, &buf.split[j - 1]);
                 buf.split[j - 1].pdf_rev = rev;
+                buf.split[j].pdf_rev = d.pdf_rev;
                 buf.split[j].delta = false;
                 let side = if d.ng.dot(bs.wi) >= 0.0 { d.ng } else { -d.ng };
                 let ray = Ray::new(
