@@ -270,3 +270,86 @@ fn split_count_follows_the_specular_coverage() {
     assert_eq!(point_lit.area_light_share, 0.0);
     assert_eq!(point_lit.split_count(at(0.2), 4), 0, "point light only");
 }
+
+/// The first segment of a split is not traced when it meets no specular shape's bounding sphere
+/// ([`Scene::may_meet_specular`]): that test must hold for every ray whose first hit has a delta lobe (an
+/// analytic sphere, a mesh, rays from inside the bounds, rays leaving a sphere), and must reject most rays
+/// that pass the shapes by.
+#[test]
+fn specular_bounds_contain_every_specular_hit() {
+    use veach::math::Ray;
+    use veach::sampling::{warp, Sampler};
+    let mut b = open_box(8, 0.2, 12.0);
+    let glass = b.material(Material::dielectric("glass", 1.5, None));
+    let mirror = b.material(Material::mirror("mirror", Vec3::splat(0.9)));
+    b.sphere(
+        "glass",
+        Sphere {
+            center: Vec3::new(0.35, -0.6, 0.2),
+            radius: 0.4,
+            flip: false,
+        },
+        glass,
+        None,
+    );
+    b.sphere(
+        "mirror",
+        Sphere {
+            center: Vec3::new(-0.45, -0.65, -0.4),
+            radius: 0.25,
+            flip: false,
+        },
+        mirror,
+        None,
+    );
+    b.mesh(
+        "water",
+        common::scenes::bumpy_grid(0.3, 0.3, 6, 0.3),
+        glass,
+        None,
+    );
+    let scene = b.build().unwrap();
+    assert_eq!(scene.specular_spheres.len(), 3);
+    let mut rng = Sampler::new(7, 0, 0, 0);
+    let (mut specular, mut rejected, mut others) = (0, 0, 0);
+    for _ in 0..200_000 {
+        let u = rng.next_2d();
+        let o = Vec3::new(2.0 * u.x - 1.0, 2.0 * u.y - 1.0, 2.0 * rng.next_1d() - 1.0) * 0.99;
+        let d = warp::square_to_uniform_sphere(rng.next_2d());
+        let Some(si) = scene.intersect(&Ray::new(o, d, f32::INFINITY)) else {
+            continue;
+        };
+        let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
+        if material.has_delta_lobe() {
+            specular += 1;
+            assert!(
+                scene.may_meet_specular(o, d),
+                "a ray from {o} along {d} hits a specular shape the bounds miss"
+            );
+            // continue along the same line from just past the hit (rays leaving the shape)
+            let p = si.p + d * 1e-3;
+            if let Some(next) = scene.intersect(&Ray::new(p, d, f32::INFINITY)) {
+                let m = &scene.materials[scene.shapes[next.shape as usize].material as usize];
+                if m.has_delta_lobe() {
+                    assert!(
+                        scene.may_meet_specular(p, d),
+                        "a ray from {p} along {d} (leaving a shape) hits a specular shape the bounds miss"
+                    );
+                }
+            }
+        } else {
+            others += 1;
+            rejected += !scene.may_meet_specular(o, d) as u32;
+        }
+    }
+    assert!(
+        specular > 10_000,
+        "only {specular} rays hit specular shapes"
+    );
+    let share = rejected as f64 / others as f64;
+    eprintln!("rays missing the specular shapes that the bounds reject: {share:.3}");
+    assert!(
+        share > 0.4,
+        "the bounds reject only {share:.3} of the other rays"
+    );
+}

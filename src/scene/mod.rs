@@ -247,6 +247,26 @@ impl Scene {
             .min(n_max)
     }
 
+    /// Whether the ray from `o` along the unit direction `d` meets one of [`Scene::specular_spheres`]
+    /// ahead of it. If not, its first hit has no delta lobe: a specular split's first segment
+    /// (BDPT's [`crate::integrators::bdpt::SPECULAR_SPLITS`]) is then known to end its chain without
+    /// tracing it. Conservative: each radius is padded by 10⁻⁴ of the sphere's size and distance, far
+    /// beyond the test's rounding, so a ray that grazes a sphere counts as meeting it.
+    #[inline]
+    pub fn may_meet_specular(&self, o: Vec3, d: Vec3) -> bool {
+        self.specular_spheres.iter().any(|&(c, r)| {
+            let v = c - o;
+            let v2 = v.length_squared();
+            let pad = r + 1e-4 * (r + v2.sqrt());
+            let pad2 = pad * pad;
+            if v2 <= pad2 {
+                return true;
+            }
+            let b = v.dot(d);
+            b > 0.0 && (v - b * d).length_squared() <= pad2
+        })
+    }
+
     /// Recomputes [`Scene::specular_spheres`] from the shapes and their materials (after a material
     /// changed).
     pub fn refresh_specular_spheres(&mut self) {

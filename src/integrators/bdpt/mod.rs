@@ -320,6 +320,17 @@ fn split_walks(
                 if bs.delta {
                     continue;
                 }
+                let side = if d.ng.dot(bs.wi) >= 0.0 { d.ng } else { -d.ng };
+                let ray = Ray::new(
+                    crate::math::offset_ray_origin(d.p, side),
+                    bs.wi,
+                    f32::INFINITY,
+                );
+                // a first segment that meets no specular shape's bounding sphere ends the chain at its
+                // first hit, with nothing to count: not traced (the same sample, for less work)
+                if !scene.may_meet_specular(ray.o, ray.d) {
+                    continue;
+                }
                 buf.split.truncate(j + 1);
                 // D's predecessor seen from D along the split's direction, as the walk sets it; D's own
                 // reverse density is set again by the walk's next vertex
@@ -327,12 +338,6 @@ fn split_walks(
                 buf.split[j - 1].pdf_rev = rev;
                 buf.split[j].pdf_rev = d.pdf_rev;
                 buf.split[j].delta = false;
-                let side = if d.ng.dot(bs.wi) >= 0.0 { d.ng } else { -d.ng };
-                let ray = Ray::new(
-                    crate::math::offset_ray_origin(d.p, side),
-                    bs.wi,
-                    f32::INFINITY,
-                );
                 subpath::random_walk(
                     scene,
                     ray,

@@ -52,11 +52,11 @@ pub fn random_walk(
             break;
         };
         let wo = -ray.d;
-        // a specular chain ends at a surface without delta lobes: kept only if it emits (the chain's s = 0)
-        if delta_only
-            && si.light.is_none()
-            && !scene.materials[scene.shapes[si.shape as usize].material as usize].has_delta_lobe()
-        {
+        // a specular chain ends at a surface without delta lobes: kept only if it emits (the chain's s = 0),
+        // and not scattered (no numbers drawn: whether a split traces its chain changes no other draw)
+        let chain_ends = delta_only
+            && !scene.materials[scene.shapes[si.shape as usize].material as usize].has_delta_lobe();
+        if chain_ends && si.light.is_none() {
             break;
         }
         let bsdf = scene.bsdf(&si, wo);
@@ -68,7 +68,7 @@ pub fn random_walk(
         v.pdf_fwd = if fwd_is_delta { DELTA_DENSITY } else { fwd };
         path.push(v);
         bounces += 1;
-        if bounces >= max_new {
+        if bounces >= max_new || chain_ends {
             break;
         }
         let u_lobe = sampler.next_1d();
