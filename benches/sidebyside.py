@@ -231,6 +231,24 @@ def rel_mse(var, ref, win=None):
     return float(r.mean())
 
 
+def bootstrap_rel_mse(images, ref, windows, scale, reps, rng):
+    """`reps` bootstrap replicates of relMSE (whole and each window) x `scale`: the seeds resampled with
+    replacement, the reference held fixed. Returns {window: array of reps values}."""
+    n = len(images)
+    out = {w: np.empty(reps) for w in ["whole"] + list(windows)}
+    inv = 1.0 / (ref + 0.01) ** 2
+    for b in range(reps):
+        im = images[rng.integers(0, n, size=n)]
+        r = im.var(axis=0, ddof=1) * inv
+        out["whole"][b] = r.mean() * scale
+        for w, (x0, y0, x1, y1) in windows.items():
+            out[w][b] = r[y0:y1, x0:x1].mean() * scale
+    return out
+
+
+BOOTSTRAP_REPS = 400
+
+
 def block_rel_mse(a, b, k=8):
     """relMSE of a against b after averaging k x k blocks: a bias check between converged means."""
     h, w = (a.shape[0] // k) * k, (a.shape[1] // k) * k
@@ -439,6 +457,7 @@ def score(result, images, reference, out_dir):
         ref = np.concatenate([images[n] for n in names]).mean(axis=0)
         ref_doc = f"pooled mean of all {sum(len(images[n]) for n in names)} images of {', '.join(names)}"
     result["reference"] = ref_doc
+    boot = {}
     for name in names:
         im = images[name]
         var = im.var(axis=0, ddof=1)
@@ -453,6 +472,9 @@ def score(result, images, reference, out_dir):
         spent = (m["wall_mean"] - c["overhead_wall"]) if wall_clock else (m["cpu_mean"] - c["overhead_cpu"])
         m["render_time"] = spent
         m["relmse_at_budget"] = {k: v * spent / budget for k, v in m["relmse"].items()}
+        # the seeds' sampling error of these relMSEs, for the ratios' intervals (the reference held fixed)
+        boot[name] = bootstrap_rel_mse(im, ref, windows, spent / budget, BOOTSTRAP_REPS,
+                                       np.random.default_rng(0x5EED + names.index(name)))
         m["mean_radiance"] = float(mean.mean())
         m["mean_vs_reference"] = float(mean.mean() / ref.mean())
         m["block8_relmse_vs_reference"] = block_rel_mse(mean, ref)
@@ -496,10 +518,25 @@ def score(result, images, reference, out_dir):
     def ratio(label, a, b, target=None):
         if a is None or b is None or b == 0:
             return
-        ratios.append({"ratio": label, "value": a / b, "target": target})
+        r = {"ratio": label, "value": a / b, "target": target}
+        # relMSE ratios of two renderers: a 90 % bootstrap interval over each one's seeds
+        if isinstance(a, RelMse) and isinstance(b, RelMse):
+            q = np.percentile(boot[a.name][a.window] / boot[b.name][b.window], [5, 95])
+            r["interval90"] = [float(q[0]), float(q[1])]
+        ratios.append(r)
+
+    class RelMse(float):
+        """A renderer's relMSE at the budget in one window, which knows its bootstrap replicates."""
+
+        def __new__(cls, value, name, window):
+            x = float.__new__(cls, value)
+            x.name, x.window = name, window
+            return x
 
     def rm(n, w):
-        return noise[n]["relmse_at_budget"].get(w) if n in noise else None
+        if n not in noise or w not in noise[n]["relmse_at_budget"]:
+            return None
+        return RelMse(noise[n]["relmse_at_budget"][w], n, w)
 
     def cs(n, t, key):
         return cost[f"{n}/{t}t"][key] if f"{n}/{t}t" in cost else None
@@ -544,8 +581,10 @@ def score(result, images, reference, out_dir):
                 anchor = ANCHOR_MITSUBA_LLVM[w] * (10.0 if wall_clock else 20.0) / budget
                 ratio(f"{n} relMSE {w} / issue 8's Mitsuba llvm anchor {ANCHOR_MITSUBA_LLVM[w]} "
                       "(scaled to the budget)", rm(n, w), anchor)
-    ratio_table = table(["ratio", "value", "target"],
-                        [[r["ratio"], f"{r['value']:.3f}", r["target"] or ""] for r in ratios])
+    ratio_table = table(["ratio", "value", "90 % bootstrap interval (seeds)", "target"],
+                        [[r["ratio"], f"{r['value']:.3f}",
+                          f"{r['interval90'][0]:.3f}-{r['interval90'][1]:.3f}" if "interval90" in r else "",
+                          r["target"] or ""] for r in ratios])
 
     print()
     print(f"Cost (marginal, per spp at {width}x{height}; JIT = first render of a process with an empty kernel "
