@@ -269,6 +269,38 @@ fn split_count_follows_the_specular_coverage() {
     );
     assert_eq!(point_lit.area_light_share, 0.0);
     assert_eq!(point_lit.split_count(at(0.2), 4), 0, "point light only");
+    // a vertex behind a specular chain splits SPLITS_BEHIND_CHAINS times as often, for the splits and the
+    // weights alike (both take the count from `splits_at_vertex`)
+    use veach::integrators::bdpt::{split_count_of, vertex::Vertex, SPLITS_BEHIND_CHAINS};
+    let v = |p: Vec3, delta: bool| {
+        let mut x = Vertex::camera(p, Vec3::Z, Vec3::ONE, 1.0);
+        x.delta = delta;
+        x
+    };
+    let (lens, d, s, l) = (
+        Vec3::new(0.0, 0.0, 3.0),
+        at(0.8),
+        c,
+        Vec3::new(0.0, 1.0, 0.0),
+    );
+    let behind = [
+        v(lens, false),
+        v(s, true),
+        v(d, false),
+        v(s, true),
+        v(l, false),
+    ];
+    let seen = [v(lens, false), v(d, false), v(s, true), v(l, false)];
+    let light = [v(l, false), v(s, true), v(d, false)];
+    let most = 4 * SPLITS_BEHIND_CHAINS;
+    assert_eq!(split_count_of(&scene, &[], &behind, 0, 5, 4), most);
+    assert_eq!(split_count_of(&scene, &[], &seen, 0, 4, 4), 4);
+    assert_eq!(split_count_of(&scene, &light, &seen[..1], 3, 1, 4), 4);
+    assert_eq!(
+        scene.split_count(d, most),
+        most,
+        "the coverage at d allows them all"
+    );
 }
 
 /// The first segment of a split is not traced when it meets no specular shape's bounding sphere
@@ -352,4 +384,34 @@ fn specular_bounds_contain_every_specular_hit() {
         share > 0.4,
         "the bounds reject only {share:.3} of the other rays"
     );
+}
+
+/// Vertices seen through a specular chain make [`veach::integrators::bdpt::SPLITS_BEHIND_CHAINS`] times as
+/// many splits. Over the pixels that see the glass sphere, where most of the light arrives through such
+/// vertices, BDPT must then still agree with the path tracer (run long, so that its error is small): a count
+/// that differs between the splits and the camera walk's own sample (e.g. the walk dividing by the
+/// lens-side count) biases the light through the sphere.
+#[test]
+fn splits_behind_chains_agree_with_the_path_tracer_through_the_glass() {
+    use common::blocks::shape_mask;
+    let res = 24;
+    let scene = caustic_box(res);
+    let glass = shape_mask(&scene, "glass");
+    let blocks = 16;
+    let region = |images: &[Vec<f64>]| region_stats(images, |i| glass[i]);
+    let bdpt = region(&block_images(
+        &scene,
+        &settings(IntegratorKind::Bdpt, 128, 8, 81),
+        blocks,
+    ));
+    let path = region(&block_images(
+        &scene,
+        &settings(IntegratorKind::Path, 1024, 8, 81),
+        blocks,
+    ));
+    eprintln!(
+        "through the glass: bdpt {:.5} ± {:.5}, path {:.5} ± {:.5}",
+        bdpt.mean, bdpt.stderr, path.mean, path.stderr
+    );
+    assert_agree_resolved(&bdpt, &path, 4.0, 0.05, "through the glass, bdpt vs path");
 }

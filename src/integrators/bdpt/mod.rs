@@ -169,8 +169,10 @@ pub fn weight_with_endpoint_walk(
 /// sample. At every camera vertex D whose predecessors on the subpath all scattered through delta lobes,
 /// BDPT traces N more walks that sample D's BSDF and then follow delta lobes only ([`split_walks`]), and
 /// counts the emitters they reach after at least one delta vertex. N is at most this constant (or
-/// `--specular-splits`), fewer where specular shapes cover little of D's surroundings
-/// ([`Scene::split_count`], a function of D's position, so every weight can recompute it). s = 0 then
+/// `--specular-splits`; [`SPLITS_BEHIND_CHAINS`] times as many at a D seen through a specular chain), fewer
+/// where specular shapes cover little of D's surroundings ([`Scene::split_count`], a function of D's
+/// position, so every weight can recompute it: [`splits_at_vertex`]). A split's first segment that meets
+/// no specular shape's bounding sphere is not traced ([`Scene::may_meet_specular`]). s = 0 then
 /// makes such paths with n_0 = N + 1 samples per camera sample, and the weights are Veach's multi-sample
 /// balance (or power) heuristic with unequal sample counts (1997, §9.2): each s = 0 sample adds
 /// f / (n_0 p_0 + p_{t=1}), t = 1 adds f / (n_0 p_0 + p_{t=1}) (powers of n p for the power heuristic). Everything else keeps
@@ -187,14 +189,15 @@ pub fn split_class(light: &[Vertex], cam: &[Vertex], s: usize, t: usize) -> bool
     split_vertex(light, cam, s, t).is_some()
 }
 
-/// D of a path [`split_class`] accepts.
+/// D of a path [`split_class`] accepts, with its index on the camera subpath that splits at it (1 when
+/// the lens sees it directly: always so for t = 1).
 #[inline]
 pub fn split_vertex<'a>(
     light: &'a [Vertex],
     cam: &'a [Vertex],
     s: usize,
     t: usize,
-) -> Option<&'a Vertex> {
+) -> Option<(&'a Vertex, usize)> {
     if s == 0 {
         // lens, (delta)*, D, (delta)+, emitter of finite extent
         if t < 4 || cam[t - 1].infinite {
@@ -203,13 +206,13 @@ pub fn split_vertex<'a>(
         let inner = &cam[1..t - 1];
         let mut non_delta = inner.iter().enumerate().filter(|(_, v)| !v.delta);
         match (non_delta.next(), non_delta.next()) {
-            (Some((d, v)), None) if d + 1 < inner.len() => Some(v),
+            (Some((d, v)), None) if d + 1 < inner.len() => Some((v, d + 1)),
             _ => None,
         }
     } else if t == 1 {
         // emitter of finite extent, (delta)+, D joined to the lens
         (s >= 3 && !light[0].infinite && light[1..s - 1].iter().all(|v| v.delta))
-            .then(|| &light[s - 1])
+            .then(|| (&light[s - 1], 1))
     } else {
         None
     }
@@ -229,7 +232,26 @@ pub fn split_count_of(
     if splits == 0 {
         return 0;
     }
-    split_vertex(light, cam, s, t).map_or(0, |d| scene.split_count(d.p, splits))
+    split_vertex(light, cam, s, t).map_or(0, |(d, j)| splits_at_vertex(scene, d, j, splits))
+}
+
+/// How many more splits a vertex D seen through a specular chain makes (see [`splits_at_vertex`]).
+pub const SPLITS_BEHIND_CHAINS: u32 = 8;
+
+/// The specular splits a camera vertex D = `cam[j]` makes, when every vertex between it and the lens is
+/// delta, of at most `splits` per vertex the lens sees directly (j = 1): [`Scene::split_count`] of at most
+/// `splits`, or of [`SPLITS_BEHIND_CHAINS`] times as many when D lies behind a specular chain (j ≥ 2). Paths
+/// through such a D are made by s = 0 alone (t = 1 would join a delta vertex), so their weights stay one
+/// whatever the count; and camera paths reach D through glass or a mirror only in the few pixels that
+/// see one, so these splits cost little. The split walks and every weight take the count from here.
+#[inline]
+pub fn splits_at_vertex(scene: &Scene, d: &Vertex, j: usize, splits: u32) -> u32 {
+    let most = if j >= 2 {
+        splits * SPLITS_BEHIND_CHAINS
+    } else {
+        splits
+    };
+    scene.split_count(d.p, most)
 }
 
 /// The weight `w` of (s, t) computed with one sample per strategy, turned into the weight with n_0 =
@@ -303,7 +325,7 @@ fn split_walks(
         let n = if bsdf.is_delta() {
             0
         } else {
-            scene.split_count(d.p, settings.specular_splits)
+            splits_at_vertex(scene, &d, j, settings.specular_splits)
         };
         let n0 = (n + 1) as f32;
         if n > 0 {
