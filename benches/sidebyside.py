@@ -574,6 +574,14 @@ def score(result, images, reference, out_dir):
               cs("veach-bdpt", t, "cpu_per_spp"), PBRT_BDPT_CPU_PER_SPP * scale, "<= 0.29 (0.4 CPU-s/spp)")
         ratio(f"veach bdpt / veach path, CPU-s per spp, {t}t", cs("veach-bdpt", t, "cpu_per_spp"),
               cs("veach-path", t, "cpu_per_spp"), "<= 3")
+
+    # the same ratio from the equal-time renders: every seed's render time (less the fixed overhead) over its
+    # spp, on the noise phase's threads; steadier than the two short cost runs
+    def noise_cpu_per_spp(n):
+        return noise[n]["render_time"] / noise[n]["spp"] if n in noise and not wall_clock else None
+
+    ratio(f"veach bdpt / veach path, CPU-s per spp, equal-time renders ({threads}t, {result['seeds']} seeds)",
+          noise_cpu_per_spp("veach-bdpt"), noise_cpu_per_spp("veach-path"), "<= 3")
     for n in names:
         for w in ["whole", "caustic"]:
             if rm(n, w) is not None and w in ANCHOR_MITSUBA_LLVM and w in ["whole"] + list(windows):

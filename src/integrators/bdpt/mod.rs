@@ -22,7 +22,7 @@ use crate::math::{Ray, Rgb};
 use crate::sampling::{rng, Sampler};
 use crate::scene::Scene;
 use crate::stats::Estimator;
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 use vertex::Vertex;
 
 /// Subpath buffers and MIS scratch of one thread, reused for every sample.
@@ -232,26 +232,26 @@ pub fn split_count_of(
     if splits == 0 {
         return 0;
     }
-    split_vertex(light, cam, s, t).map_or(0, |(d, j)| splits_at_vertex(scene, d, j, splits))
+    split_vertex(light, cam, s, t).map_or(0, |(d, j)| splits_at_vertex(scene, d.p, j, splits))
 }
 
 /// How many more splits a vertex D seen through a specular chain makes (see [`splits_at_vertex`]).
 pub const SPLITS_BEHIND_CHAINS: u32 = 8;
 
-/// The specular splits a camera vertex D = `cam[j]` makes, when every vertex between it and the lens is
+/// The specular splits a camera vertex D = `cam[j]` at `d` makes, when every vertex between it and the lens is
 /// delta, of at most `splits` per vertex the lens sees directly (j = 1): [`Scene::split_count`] of at most
 /// `splits`, or of [`SPLITS_BEHIND_CHAINS`] times as many when D lies behind a specular chain (j ≥ 2). Paths
 /// through such a D are made by s = 0 alone (t = 1 would join a delta vertex), so their weights stay one
 /// whatever the count; and camera paths reach D through glass or a mirror only in the few pixels that
 /// see one, so these splits cost little. The split walks and every weight take the count from here.
 #[inline]
-pub fn splits_at_vertex(scene: &Scene, d: &Vertex, j: usize, splits: u32) -> u32 {
+pub fn splits_at_vertex(scene: &Scene, d: Vec3, j: usize, splits: u32) -> u32 {
     let most = if j >= 2 {
         splits * SPLITS_BEHIND_CHAINS
     } else {
         splits
     };
-    scene.split_count(d.p, most)
+    scene.split_count(d, most)
 }
 
 /// The weight `w` of (s, t) computed with one sample per strategy, turned into the weight with n_0 =
@@ -325,7 +325,7 @@ fn split_walks(
         let n = if bsdf.is_delta() {
             0
         } else {
-            splits_at_vertex(scene, &d, j, settings.specular_splits)
+            splits_at_vertex(scene, d.p, j, settings.specular_splits)
         };
         let n0 = (n + 1) as f32;
         if n > 0 {
