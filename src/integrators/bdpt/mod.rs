@@ -236,7 +236,7 @@ pub fn split_count_of(
 }
 
 /// How many more splits a vertex D seen through a specular chain makes (see [`splits_at_vertex`]).
-pub const SPLITS_BEHIND_CHAINS: u32 = 8;
+pub const SPLITS_BEHIND_CHAINS: u32 = 4;
 
 /// The specular splits a camera vertex D = `cam[j]` at `d` makes, when every vertex between it and the lens is
 /// delta, of at most `splits` per vertex the lens sees directly (j = 1): [`Scene::split_count`] of at most
