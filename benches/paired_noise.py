@@ -57,8 +57,11 @@ def main():
         wins.update(anchor_windows(res, res)[0])
     imgs = {"a": [], "b": []}
     cpu = {"a": 0.0, "b": 0.0}
+    seed_cpu = {"a": [], "b": []}
     for s in range(args.seeds):
-        for k, binary in (("a", args.a), ("b", args.b)):
+        # the order flips every seed, so that a drift of the host's speed does not favour either
+        order = (("a", args.a), ("b", args.b)) if s % 2 == 0 else (("b", args.b), ("a", args.a))
+        for k, binary in order:
             out = f"/tmp/paired-{os.getpid()}-{k}.exr"
             r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             subprocess.run(
@@ -67,7 +70,9 @@ def main():
                  "--threads", str(args.threads), "-q", "-o", out] + extra[k],
                 check=True, capture_output=True)
             r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu[k] += (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            c = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            cpu[k] += c
+            seed_cpu[k].append(c)
             imgs[k].append(read(out))
 
     if ref.shape[0] != res:
@@ -84,10 +89,14 @@ def main():
     a, b = np.array(imgs["a"]), np.array(imgs["b"])
     va, vb, added = a.var(axis=0, ddof=1), b.var(axis=0, ddof=1), ((b - a) ** 2).mean(axis=0)
     ta, tb = (cpu[k] / args.seeds / args.spp for k in ("a", "b"))
+    per_seed = np.array(seed_cpu["b"]) / np.array(seed_cpu["a"])
+    cpu_paired = (per_seed.mean(), per_seed.std(ddof=1) / np.sqrt(len(per_seed)) if len(per_seed) > 1 else 0.0)
     if args.keep:
         np.savez_compressed(args.keep, a=a.astype(np.float32), b=b.astype(np.float32))
     print(f"{args.scene} {res}x{res} {args.integrator}, {args.spp} spp x {args.seeds} seeds, a {args.a_args!r} "
-          f"b {args.b_args!r}, CPU s per spp a {ta:.4f} b {tb:.4f}")
+          f"b {args.b_args!r}, CPU s per spp a {ta:.4f} b {tb:.4f} (b / a per seed {cpu_paired[0]:.3f} ± "
+          f"{cpu_paired[1]:.3f}: one render each, so only a rough ratio; alternated rounds of more renders, or "
+          f"callgrind's instruction counts, measure cost)")
     for n, w in wins.items():
         r0, r1, ad = rel(va, w), rel(vb, w), rel(added, w)
         # the relMSE estimate's own spread: per seed, the squared error against the pooled mean
