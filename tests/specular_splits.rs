@@ -387,10 +387,11 @@ fn specular_bounds_contain_every_specular_hit() {
 }
 
 /// Vertices seen through a specular chain make [`veach::integrators::bdpt::SPLITS_BEHIND_CHAINS`] times as
-/// many splits. Over the pixels that see the glass sphere, where most of the light arrives through such
-/// vertices, BDPT must then still agree with the path tracer (run long, so that its error is small): a count
-/// that differs between the splits and the camera walk's own sample (e.g. the walk dividing by the
-/// lens-side count) biases the light through the sphere.
+/// many splits. Over the pixels that see the glass sphere, whose light arrives through such vertices, BDPT
+/// must still agree with the path tracer (run long, so that its error is small). A gross-error check: it
+/// resolves 5 %, while a count that differs between the splits and the camera walk's own sample biases
+/// these pixels by only ~2 % (the caustic seen through the sphere is a small part of their light); the count
+/// rule itself is checked exactly in [`split_count_follows_the_specular_coverage`].
 #[test]
 fn splits_behind_chains_agree_with_the_path_tracer_through_the_glass() {
     use common::blocks::shape_mask;

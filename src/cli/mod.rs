@@ -135,9 +135,10 @@ pub struct EstimatorArgs {
     #[arg(long, value_name = "KAPPA", value_parser = parse_connection_roulette)]
     pub connection_roulette: Option<f32>,
     /// BDPT only: N extra walks, each through specular (mirror, glass) surfaces only, from the first
-    /// diffuse or glossy vertex of every camera subpath, for caustics that only a camera path hitting the
-    /// light (s = 0) or light tracing (t = 1) can find, such as a caustic seen directly or through glass;
-    /// unbiased (multi-sample MIS, Veach 1997 §9.2.4). 0 makes none [default: 4].
+    /// diffuse or glossy vertex of every camera subpath (4N where the lens sees that vertex through glass
+    /// or a mirror), for caustics that only a camera path hitting the light (s = 0) or light tracing
+    /// (t = 1) can find, such as a caustic seen directly or through glass; unbiased (multi-sample MIS,
+    /// Veach 1997 §9.2.4). 0 makes none [default: 4].
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(0..=64))]
     pub specular_splits: Option<u32>,
     /// No progress bar.

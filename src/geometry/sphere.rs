@@ -59,7 +59,7 @@ impl Sphere {
         self.center + self.radius * (p - self.center).normalize_or_zero()
     }
 
-    /// Spherical (u, v) ∈ [0,1]²: u from the azimuth around +y, v from the polar angle.
+    /// Spherical (u, v) ∈ \[0,1\]²: u from the azimuth around +y, v from the polar angle.
     pub fn uv(&self, p: Vec3) -> Vec2 {
         let d = (p - self.center) / self.radius;
         let phi = d.z.atan2(d.x);

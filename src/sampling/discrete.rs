@@ -132,7 +132,7 @@ mod tests {
     }
 }
 
-/// A piecewise-constant density on [0,1]² over a grid of cells (pbrt-v4's `PiecewiseConstant2D`): a marginal
+/// A piecewise-constant density on \[0,1\]² over a grid of cells (pbrt-v4's `PiecewiseConstant2D`): a marginal
 /// distribution over rows and a conditional one within each row, sampled continuously within a cell.
 #[derive(Clone, Debug, Default)]
 pub struct Distribution2D {
@@ -163,7 +163,7 @@ impl Distribution2D {
         self.marginal.is_empty()
     }
 
-    /// A point in [0,1]² and its density with respect to area on the unit square.
+    /// A point in \[0,1\]² and its density with respect to area on the unit square.
     #[inline]
     pub fn sample(&self, u: glam::Vec2) -> Option<(glam::Vec2, f32)> {
         let (y, py, ry) = self.marginal.sample(u.y)?;
@@ -175,7 +175,7 @@ impl Distribution2D {
         Some((p, py * px * (self.width * self.height) as f32))
     }
 
-    /// Density at a point of [0,1]².
+    /// Density at a point of \[0,1\]².
     #[inline]
     pub fn pdf(&self, p: glam::Vec2) -> f32 {
         let x = ((p.x * self.width as f32) as usize).min(self.width - 1);

@@ -4,7 +4,7 @@
 //! the reference walk in [`super::mis`] (Veach 1997, §10.2.1, eq. 10.9), with all its special cases; only the
 //! order of the floating-point operations differs.
 //!
-//! With z_0 … z_k the joined path of strategy (s, t) and h the heuristic's term (x, x² or [x > 0], each
+//! With z_0 … z_k the joined path of strategy (s, t) and h the heuristic's term (x, x² or \[x > 0\], each
 //! multiplicative: h(ab) = h(a) h(b) for a, b ≥ 0), the reference walk sums
 //!
 //!   1/w_s = 1 + Σ_{i>s} [valid i] h(Π_{m=s}^{i−1} p_L(z_m)/p_C(z_m) · λ_i/λ_s)

@@ -60,8 +60,8 @@ impl BdptBuffers {
     }
 }
 
-/// The MIS weight of (s, t), with the resampled endpoint (if any) standing for cam[0] (t = 1: the lens point)
-/// or light[0] (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
+/// The MIS weight of (s, t), with the resampled endpoint (if any) standing for `cam[0]` (t = 1: the lens point)
+/// or `light[0]` (s = 1, t ≥ 2: the next-event light point), in O(1) from the partial sums that
 /// [`BdptBuffers::prepare_mis`] accumulated for these subpaths and `settings.mis`. The densities of the
 /// joined vertices are evaluated from their positions; [`weight_of_join`] takes them from the connection.
 #[inline]
@@ -113,7 +113,7 @@ pub fn weight_of_join(
 }
 
 /// The same weight as [`weight_with_endpoint`] by the reference walk of [`mis::weight`] (O(k) per
-/// connection), with the resampled endpoint substituted for cam[0] / light[0]: tests compare the two.
+/// connection), with the resampled endpoint substituted for `cam[0]` / `light[0]`: tests compare the two.
 pub fn weight_with_endpoint_walk(
     scene: &Scene,
     settings: &IntegratorSettings,

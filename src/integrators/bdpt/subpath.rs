@@ -1,6 +1,6 @@
 //! Subpath generation: one random walk for both directions (pbrt-v4's `RandomWalk`), taking the transport
 //! mode as argument. Camera subpaths carry radiance estimates (the BSDF is sampled), light subpaths carry
-//! importance (the adjoint BSDF is sampled, with Veach's shading-normal factor applied by [`SurfaceBsdf`]).
+//! importance (the adjoint BSDF is sampled, with Veach's shading-normal factor applied by [`SurfaceBsdf`](crate::bsdf::SurfaceBsdf)).
 use super::vertex::{Vertex, DELTA_DENSITY};
 use crate::bsdf::TransportMode;
 use crate::integrators::roulette::{self, EtaScale};
