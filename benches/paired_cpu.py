@@ -41,6 +41,12 @@ def main():
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
+    if args.rounds % 2:
+        args.rounds += 1
+        print(f"(an even number of rounds, so that each binary goes first as often: {args.rounds})")
+    # a warm-up render of each (page cache, CPU frequency), not counted
+    run(args.a, args.a_args)
+    run(args.b, args.b_args)
     ta, tb, ratios = [], [], []
     for i in range(args.rounds):
         if i % 2 == 0:

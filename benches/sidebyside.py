@@ -231,14 +231,14 @@ def rel_mse(var, ref, win=None):
     return float(r.mean())
 
 
-def bootstrap_rel_mse(images, ref, windows, scale, reps, rng):
-    """`reps` bootstrap replicates of relMSE (whole and each window) x `scale`: the seeds resampled with
-    replacement, the reference held fixed. Returns {window: array of reps values}."""
-    n = len(images)
+def bootstrap_rel_mse(images, ref, windows, scale, picks):
+    """Bootstrap replicates of relMSE (whole and each window) x `scale`, one per row of `picks` (indices of
+    the seeds drawn with replacement), the reference held fixed. Returns {window: array of values}."""
+    reps = len(picks)
     out = {w: np.empty(reps) for w in ["whole"] + list(windows)}
     inv = 1.0 / (ref + 0.01) ** 2
     for b in range(reps):
-        im = images[rng.integers(0, n, size=n)]
+        im = images[picks[b]]
         r = im.var(axis=0, ddof=1) * inv
         out["whole"][b] = r.mean() * scale
         for w, (x0, y0, x1, y1) in windows.items():
@@ -457,7 +457,7 @@ def score(result, images, reference, out_dir):
         ref = np.concatenate([images[n] for n in names]).mean(axis=0)
         ref_doc = f"pooled mean of all {sum(len(images[n]) for n in names)} images of {', '.join(names)}"
     result["reference"] = ref_doc
-    boot = {}
+    boot, picks = {}, None
     for name in names:
         im = images[name]
         var = im.var(axis=0, ddof=1)
@@ -472,9 +472,12 @@ def score(result, images, reference, out_dir):
         spent = (m["wall_mean"] - c["overhead_wall"]) if wall_clock else (m["cpu_mean"] - c["overhead_cpu"])
         m["render_time"] = spent
         m["relmse_at_budget"] = {k: v * spent / budget for k, v in m["relmse"].items()}
-        # the seeds' sampling error of these relMSEs, for the ratios' intervals (the reference held fixed)
-        boot[name] = bootstrap_rel_mse(im, ref, windows, spent / budget, BOOTSTRAP_REPS,
-                                       np.random.default_rng(0x5EED + names.index(name)))
+        # the seeds' sampling error of these relMSEs, for the ratios' intervals (the reference held fixed).
+        # Every renderer resamples the same seeds in each replicate: renderers that share random streams
+        # (veach with and without an option) keep their correlation, and independent ones lose nothing.
+        if picks is None or picks.shape[1] != len(im):
+            picks = np.random.default_rng(0x5EED).integers(0, len(im), size=(BOOTSTRAP_REPS, len(im)))
+        boot[name] = bootstrap_rel_mse(im, ref, windows, spent / budget, picks)
         m["mean_radiance"] = float(mean.mean())
         m["mean_vs_reference"] = float(mean.mean() / ref.mean())
         m["block8_relmse_vs_reference"] = block_rel_mse(mean, ref)

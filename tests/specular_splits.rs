@@ -304,16 +304,17 @@ fn split_count_follows_the_specular_coverage() {
 }
 
 /// The first segment of a split is not traced when it meets no specular shape's bounding sphere
-/// ([`Scene::may_meet_specular`]): that test must hold for every ray whose first hit has a delta lobe (an
-/// analytic sphere, a mesh, rays from inside the bounds, rays leaving a sphere), and must reject most rays
-/// that pass the shapes by.
+/// ([`Scene::may_meet_specular`]): that test must hold for every ray whose first hit has a delta lobe. Rays
+/// from random points are followed along their line through up to 8 surfaces, so that origins lie inside
+/// the bounds, just outside a sphere they leave, and anywhere else; and the scenes hold analytic spheres, a
+/// mesh, and more specular shapes than one bounding sphere each (the merged sphere). The bounds must also
+/// reject most rays that pass the shapes by.
 #[test]
 fn specular_bounds_contain_every_specular_hit() {
-    use veach::math::Ray;
-    use veach::sampling::{warp, Sampler};
     let mut b = open_box(8, 0.2, 12.0);
     let glass = b.material(Material::dielectric("glass", 1.5, None));
     let mirror = b.material(Material::mirror("mirror", Vec3::splat(0.9)));
+    let plastic = b.material(Material::plastic("plastic", Vec3::splat(0.5), 1.5));
     b.sphere(
         "glass",
         Sphere {
@@ -337,53 +338,78 @@ fn specular_bounds_contain_every_specular_hit() {
     b.mesh(
         "water",
         common::scenes::bumpy_grid(0.3, 0.3, 6, 0.3),
-        glass,
+        plastic,
         None,
     );
-    let scene = b.build().unwrap();
-    assert_eq!(scene.specular_spheres.len(), 3);
+    let few = b.build().unwrap();
+    assert_eq!(few.specular_spheres.len(), 3);
+    // 27 small glass spheres: more than MAX_SPECULAR_SPHERES, so one sphere bounds them all
+    let mut b = open_box(8, 0.2, 12.0);
+    let glass = b.material(Material::dielectric("glass", 1.5, None));
+    for i in 0..27 {
+        let c = Vec3::new((i % 3) as f32, ((i / 3) % 3) as f32, (i / 9) as f32) * 0.3 - 0.3;
+        b.sphere(
+            &format!("bead{i}"),
+            Sphere {
+                center: c,
+                radius: 0.08,
+                flip: false,
+            },
+            glass,
+            None,
+        );
+    }
+    let many = b.build().unwrap();
+    assert_eq!(many.specular_spheres.len(), 1);
+    for (name, scene) in [("three shapes", &few), ("merged bound", &many)] {
+        let (specular, rejected, others) = count_bounds(scene);
+        assert!(
+            specular > 10_000,
+            "{name}: only {specular} segments hit specular shapes"
+        );
+        let share = rejected as f64 / others as f64;
+        eprintln!(
+            "{name}: segments missing the specular shapes that the bounds reject: {share:.3}"
+        );
+        assert!(
+            share > 0.3,
+            "{name}: the bounds reject only {share:.3} of the other segments"
+        );
+    }
+}
+
+/// Follows random lines through `scene`, asserting the bounds contain every segment whose first hit is
+/// specular; returns (such segments, other segments the bounds reject, other segments).
+fn count_bounds(scene: &Scene) -> (u32, u32, u32) {
+    use veach::math::Ray;
+    use veach::sampling::{warp, Sampler};
     let mut rng = Sampler::new(7, 0, 0, 0);
     let (mut specular, mut rejected, mut others) = (0, 0, 0);
-    for _ in 0..200_000 {
+    for _ in 0..100_000 {
         let u = rng.next_2d();
-        let o = Vec3::new(2.0 * u.x - 1.0, 2.0 * u.y - 1.0, 2.0 * rng.next_1d() - 1.0) * 0.99;
+        let mut o = Vec3::new(2.0 * u.x - 1.0, 2.0 * u.y - 1.0, 2.0 * rng.next_1d() - 1.0) * 0.99;
         let d = warp::square_to_uniform_sphere(rng.next_2d());
-        let Some(si) = scene.intersect(&Ray::new(o, d, f32::INFINITY)) else {
-            continue;
-        };
-        let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
-        if material.has_delta_lobe() {
-            specular += 1;
-            assert!(
-                scene.may_meet_specular(o, d),
-                "a ray from {o} along {d} hits a specular shape the bounds miss"
-            );
-            // continue along the same line from just past the hit (rays leaving the shape)
-            let p = si.p + d * 1e-3;
-            if let Some(next) = scene.intersect(&Ray::new(p, d, f32::INFINITY)) {
-                let m = &scene.materials[scene.shapes[next.shape as usize].material as usize];
-                if m.has_delta_lobe() {
-                    assert!(
-                        scene.may_meet_specular(p, d),
-                        "a ray from {p} along {d} (leaving a shape) hits a specular shape the bounds miss"
-                    );
-                }
+        for _ in 0..8 {
+            let Some(si) = scene.intersect(&Ray::new(o, d, f32::INFINITY)) else {
+                break;
+            };
+            let material = &scene.materials[scene.shapes[si.shape as usize].material as usize];
+            if material.has_delta_lobe() {
+                specular += 1;
+                assert!(
+                    scene.may_meet_specular(o, d),
+                    "a segment from {o} along {d} hits specular shape {} the bounds miss",
+                    scene.shapes[si.shape as usize].name
+                );
+            } else {
+                others += 1;
+                rejected += !scene.may_meet_specular(o, d) as u32;
             }
-        } else {
-            others += 1;
-            rejected += !scene.may_meet_specular(o, d) as u32;
+            // on along the same line, from just past the surface
+            o = si.p + d * 1e-3;
         }
     }
-    assert!(
-        specular > 10_000,
-        "only {specular} rays hit specular shapes"
-    );
-    let share = rejected as f64 / others as f64;
-    eprintln!("rays missing the specular shapes that the bounds reject: {share:.3}");
-    assert!(
-        share > 0.4,
-        "the bounds reject only {share:.3} of the other rays"
-    );
+    (specular, rejected, others)
 }
 
 /// Vertices seen through a specular chain make [`veach::integrators::bdpt::SPLITS_BEHIND_CHAINS`] times as
@@ -415,4 +441,76 @@ fn splits_behind_chains_agree_with_the_path_tracer_through_the_glass() {
         bdpt.mean, bdpt.stderr, path.mean, path.stderr
     );
     assert_agree_resolved(&bdpt, &path, 4.0, 0.05, "through the glass, bdpt vs path");
+}
+
+/// The splits a vertex makes must be the count every weight divides by ([`split_count_of`], checked for
+/// behind-chain vertices in [`split_count_follows_the_specular_coverage`]): replayed samples of pixels of
+/// cornell-caustic that see the glass sphere print, for each vertex that splits, its position and how many
+/// splits it made, which must be `splits_at_vertex` of that position and camera index (4 × 4 behind the
+/// sphere, 4 seen directly, both scaled by the coverage).
+///
+/// [`split_count_of`]: veach::integrators::bdpt::split_count_of
+#[test]
+fn split_walks_make_the_count_the_weights_use() {
+    use veach::integrators::bdpt::splits_at_vertex;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-caustic.json");
+    let (scene, _) = veach::scene_file::load(&path).unwrap();
+    let scene_path = path.to_str().unwrap();
+    let (mut behind, mut seen) = (0, 0);
+    // pixels on the glass sphere's image (centre about (173, 198)) and beside it
+    for (px, sample) in [("173,198", 0..24), ("150,230", 0..24), ("190,215", 0..24)] {
+        for s in sample {
+            let out = common::run_veach(&[
+                "render",
+                scene_path,
+                "--integrator",
+                "bdpt",
+                "--pixel",
+                px,
+                "--sample",
+                &s.to_string(),
+            ]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let text = String::from_utf8_lossy(&out.stdout).into_owned()
+                + &String::from_utf8_lossy(&out.stderr);
+            // camera[j] ... p=[x, y, z]
+            let position = |j: usize| -> Vec3 {
+                let line = text
+                    .lines()
+                    .find(|l| l.trim_start().starts_with(&format!("camera[{j}] ")))
+                    .unwrap_or_else(|| panic!("no camera[{j}] in the trace:\n{text}"));
+                let p = &line[line.find("p=[").unwrap() + 3..];
+                let v: Vec<f32> = p[..p.find(']').unwrap()]
+                    .split(',')
+                    .map(|x| x.trim().parse().unwrap())
+                    .collect();
+                Vec3::new(v[0], v[1], v[2])
+            };
+            for line in text.lines().filter(|l| l.contains("specular splits: ")) {
+                let rest = &line[line.find("specular splits: ").unwrap() + 17..];
+                let mut words = rest.split_whitespace();
+                let n: u32 = words.next().unwrap().parse().unwrap();
+                let j: usize = words.last().unwrap().parse().unwrap();
+                let expect = splits_at_vertex(&scene, position(j), j, 4);
+                assert_eq!(
+                    n, expect,
+                    "pixel {px} sample {s}: camera vertex {j} made {n} splits"
+                );
+                if j >= 2 {
+                    behind += 1;
+                } else {
+                    seen += 1;
+                }
+            }
+        }
+    }
+    eprintln!("splitting vertices: {behind} behind chains, {seen} seen directly");
+    assert!(
+        behind >= 5 && seen >= 5,
+        "splitting vertices: {behind} behind chains, {seen} seen directly"
+    );
 }

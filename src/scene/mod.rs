@@ -254,6 +254,10 @@ impl Scene {
     /// beyond the test's rounding, so a ray that grazes a sphere counts as meeting it.
     #[inline]
     pub fn may_meet_specular(&self, o: Vec3, d: Vec3) -> bool {
+        debug_assert!(
+            (d.length_squared() - 1.0).abs() < 1e-3,
+            "not a unit direction: {d}"
+        );
         self.specular_spheres.iter().any(|&(c, r)| {
             let v = c - o;
             let v2 = v.length_squared();

@@ -242,12 +242,14 @@ pub const SPLITS_BEHIND_CHAINS: u32 = 4;
 /// delta, of at most `splits` per vertex the lens sees directly (j = 1): [`Scene::split_count`] of at most
 /// `splits`, or of [`SPLITS_BEHIND_CHAINS`] times as many when D lies behind a specular chain (j ≥ 2). Paths
 /// through such a D are made by s = 0 alone (t = 1 would join a delta vertex), so their weights stay one
-/// whatever the count; and camera paths reach D through glass or a mirror only in the few pixels that
-/// see one, so these splits cost little. The split walks and every weight take the count from here.
+/// whatever the count. Camera paths reach such a D through glass, a mirror or a plastic's coat: in the
+/// anchor scene only the pixels that see the two spheres (+3 % instructions per sample); behind a window
+/// that fills the frame every vertex would split 4 × as often (not measured). The split walks and every
+/// weight take the count from here.
 #[inline]
 pub fn splits_at_vertex(scene: &Scene, d: Vec3, j: usize, splits: u32) -> u32 {
     let most = if j >= 2 {
-        splits * SPLITS_BEHIND_CHAINS
+        splits.saturating_mul(SPLITS_BEHIND_CHAINS)
     } else {
         splits
     };
@@ -329,6 +331,7 @@ fn split_walks(
         };
         let n0 = (n + 1) as f32;
         if n > 0 {
+            ts.trace(|| format!("specular splits: {n} from camera vertex {j}"));
             // the prefix up to D, copied once; each split truncates back to it
             buf.split.clear();
             buf.split.extend_from_slice(&buf.cam[..=j]);
