@@ -45,7 +45,7 @@ pub struct RectangleLight {
 impl RectangleLight {
     /// The rectangle `corner + s·ex + t·ey` with unit normal `n` (±ex × ey, which picks the front side).
     /// None unless the edges are non-zero and perpendicular and `n` is normal to both (within
-    /// [`RECTANGLE_TOLERANCE`]).
+    /// `RECTANGLE_TOLERANCE`).
     pub fn new(corner: Vec3, ex: Vec3, ey: Vec3, n: Vec3, emission: AreaEmission) -> Option<Self> {
         let (lx, ly) = (ex.length(), ey.length());
         let area = ex.cross(ey).length();

@@ -27,7 +27,7 @@ impl Ray {
 /// offset of the float bits, so the offset scales with the rounding error of the hit point itself.
 ///
 /// On x86-64 the three coordinates are moved at once with SSE2 (part of the x86-64 baseline, so no run-time
-/// dispatch); [`offset_ray_origin_scalar`] is the same computation one coordinate at a time, bit for bit
+/// dispatch); `offset_ray_origin_scalar` is the same computation one coordinate at a time, bit for bit
 /// (the tests compare the two), and the implementation elsewhere.
 #[inline]
 pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {

@@ -167,7 +167,7 @@ pub fn weight_with_endpoint_walk(
 /// (the camera subpath hits the emitter) and, when D is the camera's first vertex, t = 1 (light tracing)
 /// have a density; in the anchor scene's caustic s = 0 carries most of their weight, a rare event per
 /// sample. At every camera vertex D whose predecessors on the subpath all scattered through delta lobes,
-/// BDPT traces N more walks that sample D's BSDF and then follow delta lobes only ([`split_walks`]), and
+/// BDPT traces N more walks that sample D's BSDF and then follow delta lobes only (`split_walks`), and
 /// counts the emitters they reach after at least one delta vertex. N is at most this constant (or
 /// `--specular-splits`; [`SPLITS_BEHIND_CHAINS`] times as many at a D seen through a specular chain), fewer
 /// where specular shapes cover little of D's surroundings ([`Scene::split_count`], a function of D's
