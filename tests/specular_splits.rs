@@ -11,12 +11,17 @@ use veach::geometry::Sphere;
 use veach::integrators::IntegratorKind;
 use veach::material::Material;
 use veach::render::RenderSettings;
-use veach::scene::Scene;
+use veach::scene::{Scene, SceneBuilder};
 
 /// An open box lit by a small ceiling light, with a glass sphere standing on the floor (its caustic lies on
 /// the floor, seen directly and through the sphere) and a mirror sphere (its reflection of the light
 /// lands on the walls).
 fn caustic_box(res: u32) -> Scene {
+    caustic_box_builder(res).build().unwrap()
+}
+
+/// [`caustic_box`] before it is built, for tests that add shapes.
+fn caustic_box_builder(res: u32) -> SceneBuilder {
     let mut b = open_box(res, 0.2, 12.0);
     let glass = b.material(Material::dielectric("glass", 1.5, None));
     let mirror = b.material(Material::mirror("mirror", Vec3::splat(0.9)));
@@ -40,7 +45,7 @@ fn caustic_box(res: u32) -> Scene {
         mirror,
         None,
     );
-    b.build().unwrap()
+    b
 }
 
 fn with_splits(mut s: RenderSettings, n: u32) -> RenderSettings {
@@ -311,30 +316,8 @@ fn split_count_follows_the_specular_coverage() {
 /// reject most rays that pass the shapes by.
 #[test]
 fn specular_bounds_contain_every_specular_hit() {
-    let mut b = open_box(8, 0.2, 12.0);
-    let glass = b.material(Material::dielectric("glass", 1.5, None));
-    let mirror = b.material(Material::mirror("mirror", Vec3::splat(0.9)));
+    let mut b = caustic_box_builder(8);
     let plastic = b.material(Material::plastic("plastic", Vec3::splat(0.5), 1.5));
-    b.sphere(
-        "glass",
-        Sphere {
-            center: Vec3::new(0.35, -0.6, 0.2),
-            radius: 0.4,
-            flip: false,
-        },
-        glass,
-        None,
-    );
-    b.sphere(
-        "mirror",
-        Sphere {
-            center: Vec3::new(-0.45, -0.65, -0.4),
-            radius: 0.25,
-            flip: false,
-        },
-        mirror,
-        None,
-    );
     b.mesh(
         "water",
         common::scenes::bumpy_grid(0.3, 0.3, 6, 0.3),

@@ -218,8 +218,8 @@ pub fn split_vertex<'a>(
     }
 }
 
-/// n_0 − 1, the specular splits D made (of at most `splits`), for a path [`split_class`] accepts (0 for
-/// any other).
+/// n_0 − 1, the specular splits D made ([`splits_at_vertex`] with at most `splits` per vertex the lens
+/// sees directly), for a path [`split_class`] accepts (0 for any other).
 #[inline]
 pub fn split_count_of(
     scene: &Scene,
